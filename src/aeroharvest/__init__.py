@@ -1,0 +1,86 @@
+"""aeroharvest: nonlinear aeroelastic energy harvesting on a pitch-plunge typical section.
+
+Public API::
+
+    case = aeroharvest.load_case("seed-quasi-steady")      # a preset, or a TOML case file
+    aeroharvest.flutter(case).speed                        # linear flutter (Hopf) speed, U/(omega_h b)
+    run = aeroharvest.simulate(case, speed=2.1, t_end=500, method="rkf45")
+    run.to_xarray()
+"""
+
+from __future__ import annotations
+
+from aeroharvest.analysis.simulate import TimeHistory
+from aeroharvest.analysis.simulate import simulate as _simulate
+from aeroharvest.analysis.stability import (
+    EigenvalueSweep,
+    FlutterSettings,
+    LinearFlutter,
+    eigenvalue_sweep,
+    eigenvalues,
+    linear_flutter,
+)
+from aeroharvest.casefile import case_from_table, case_to_table, load_case, to_toml, with_overrides
+from aeroharvest.model import (
+    AeroelasticSystem,
+    Case,
+    DimensionalSection,
+    Harvester,
+    InitialConditions,
+    QuasiSteadyAerodynamics,
+    Structure,
+    UnsteadyAerodynamics,
+    WagnerApproximation,
+)
+from aeroharvest.presets import PRESETS
+from aeroharvest.validation import ParameterError
+
+__version__ = "0.1.0"
+
+
+def _as_case(case: Case | str) -> Case:
+    return case if isinstance(case, Case) else load_case(case)
+
+
+def flutter(case: Case | str, settings: FlutterSettings | None = None) -> LinearFlutter:
+    """Linear flutter speed ``.speed`` (``U/(omega_h b)``) and ``.frequency`` (``omega/omega_h``).
+
+    ``case`` is a :class:`Case`, a case file or a preset name. See
+    :func:`aeroharvest.analysis.stability.linear_flutter`.
+    """
+    return linear_flutter(_as_case(case), settings)
+
+
+def simulate(case: Case | str, **options) -> TimeHistory:
+    """Time history of ``case`` (a :class:`Case`, case file or preset); see
+    :func:`aeroharvest.analysis.simulate.simulate` for the keyword-only options."""
+    return _simulate(_as_case(case), **options)
+
+
+__all__ = [
+    "PRESETS",
+    "AeroelasticSystem",
+    "Case",
+    "DimensionalSection",
+    "EigenvalueSweep",
+    "FlutterSettings",
+    "Harvester",
+    "InitialConditions",
+    "LinearFlutter",
+    "ParameterError",
+    "QuasiSteadyAerodynamics",
+    "Structure",
+    "TimeHistory",
+    "UnsteadyAerodynamics",
+    "WagnerApproximation",
+    "case_from_table",
+    "case_to_table",
+    "eigenvalue_sweep",
+    "eigenvalues",
+    "flutter",
+    "linear_flutter",
+    "load_case",
+    "simulate",
+    "to_toml",
+    "with_overrides",
+]

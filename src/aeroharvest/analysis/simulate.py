@@ -1,0 +1,156 @@
+"""Time histories of a case at a given speed, with any of the integrators."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from aeroharvest.integrators import integrate, kernels
+from aeroharvest.model import AeroelasticSystem, Case
+from aeroharvest.validation import ParameterError, check_range
+
+STATUS_NAMES = {
+    kernels.SUCCESS: "completed",
+    kernels.NON_FINITE: "non-finite",
+    kernels.OUT_OF_BOUNDS: "out-of-bounds",
+    kernels.MAX_STEPS: "max-steps",
+    kernels.STEP_TOO_SMALL: "step-too-small",
+}
+
+#: Default bound on |h| (semichords) and |alpha| (rad): past it the motion is taken as unbounded.
+DISPLACEMENT_BOUND = 1e3
+
+
+def state_bounds(case: Case, displacement_bound: float = DISPLACEMENT_BOUND) -> np.ndarray:
+    """Per-state bounds: ``displacement_bound`` on ``h`` and ``alpha``, none on the rest."""
+    bounds = np.full(len(case.state_labels), np.inf)
+    bounds[:2] = displacement_bound
+    return bounds
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class TimeHistory:
+    """A simulated time history: ``t``, ``y`` (times x states) with ``labels``, and its status.
+
+    ``status`` is ``"completed"`` or why the run stopped early (``"non-finite"``,
+    ``"out-of-bounds"``, ``"max-steps"``, ``"step-too-small"``); what was computed is kept.
+    """
+
+    case: Case
+    speed: float
+    t: np.ndarray
+    y: np.ndarray
+    derivative: np.ndarray
+    labels: tuple[str, ...]
+    status: str
+    message: str
+    method: str
+    settings: dict = field(default_factory=dict)
+
+    def __getitem__(self, label: str) -> np.ndarray:
+        """The history of one state, by label."""
+        try:
+            return self.y[:, self.labels.index(label)]
+        except ValueError:
+            raise KeyError(f"no state {label!r}; states are {', '.join(self.labels)}") from None
+
+    @property
+    def success(self) -> bool:
+        """Whether the run reached ``t_end``."""
+        return self.status == "completed"
+
+    def to_xarray(self):
+        """As an ``xarray.Dataset``: one variable per state over ``time``, settings in attributes."""
+        import xarray as xr
+
+        data = {label: ("time", self.y[:, i]) for i, label in enumerate(self.labels)}
+        return xr.Dataset(
+            data,
+            coords={"time": self.t},
+            attrs={
+                "analysis": "time-history",
+                "speed": self.speed,
+                "status": self.status,
+                "message": self.message,
+                "method": self.method,
+                "settings": json.dumps(self.settings),
+                "case": json.dumps(self.case.to_dict()),
+            },
+        )
+
+
+def simulate(
+    case: Case,
+    *,
+    speed: float,
+    t_end: float = 200.0,
+    dt: float | None = None,
+    method: str = "rk4",
+    rtol: float = 1e-9,
+    atol: float = 1e-12,
+    save_every: int = 1,
+    displacement_bound: float = DISPLACEMENT_BOUND,
+    initial_state: np.ndarray | None = None,
+) -> TimeHistory:
+    """Integrate ``case`` at dimensionless speed ``U/(omega_h b)`` from its initial conditions.
+
+    Parameters
+    ----------
+    method
+        ``"rk4"`` (fixed step ``dt``, default 0.02), ``"rkf45"`` (adaptive Fehlberg 4(5)) or
+        ``"dop853"`` (SciPy's, the independent reference).
+    rtol, atol
+        Tolerances of the adaptive methods.
+    displacement_bound
+        Largest ``|h|``, ``|alpha|`` before the run stops as unbounded.
+    initial_state
+        Start here instead of the case's initial conditions (state order of ``case.state_labels``).
+    """
+    speed = check_range("speed", speed, at_least=0.0)
+    if method == "rk4" and dt is None:
+        dt = 0.02
+    system = AeroelasticSystem(case)
+    y0 = system.initial_state() if initial_state is None else np.asarray(initial_state, float)
+    if y0.shape != (system.size,):
+        raise ParameterError(
+            f"initial_state has shape {y0.shape}: {system.size} values are needed "
+            f"({', '.join(system.labels)})"
+        )
+    run = integrate(
+        system.state_matrix(speed),
+        system.cubic_vector(),
+        0,
+        y0,
+        t_end=t_end,
+        method=method,
+        dt=dt,
+        rtol=rtol,
+        atol=atol,
+        save_every=save_every,
+        bound=state_bounds(case, displacement_bound),
+    )
+    settings = {
+        "t_end": t_end,
+        "method": method,
+        "dt": dt,
+        "rtol": rtol,
+        "atol": atol,
+        "save_every": save_every,
+        "displacement_bound": displacement_bound,
+        "steps": run.steps,
+        "rejected_steps": run.rejected_steps,
+    }
+    return TimeHistory(
+        case=case,
+        speed=speed,
+        t=run.t,
+        y=run.y,
+        derivative=run.derivative,
+        labels=system.labels,
+        status=STATUS_NAMES[run.status],
+        message=run.message,
+        method=method,
+        settings=settings,
+    )

@@ -1,0 +1,181 @@
+"""Case files (TOML), presets by name, and overrides of single keys.
+
+Schema (all dimensionless, ``../shared/docs/model.md``)::
+
+    [structure]  beta, x_alpha, r_alpha, gamma, zeta_h = 0, zeta_alpha = 0, delta = 0
+    [aero]       model = "quasi-steady" | "unsteady", mu, a, chord = 2 (quasi-steady only: c/b)
+    [harvester]  kappa, lam, eta                 (section absent: the 2-DOF section)
+    [initial]    h, alpha, h_dot, alpha_dot, x1, x2 (unsteady only), v (harvester only); default 0
+
+An unknown section or key, a wrong type or a value out of range is a :class:`ParameterError` that
+names the key, the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from pathlib import Path
+
+from aeroharvest.model import (
+    Case,
+    Harvester,
+    InitialConditions,
+    QuasiSteadyAerodynamics,
+    Structure,
+    UnsteadyAerodynamics,
+)
+from aeroharvest.presets import PRESETS, preset
+from aeroharvest.validation import ParameterError, check_choice
+
+AERO_MODELS = ("quasi-steady", "unsteady")
+SCHEMA: dict[str, dict[str, bool]] = {
+    # key -> required
+    "structure": {
+        "beta": True,
+        "x_alpha": True,
+        "r_alpha": True,
+        "gamma": True,
+        "zeta_h": False,
+        "zeta_alpha": False,
+        "delta": False,
+    },
+    "aero": {"model": True, "mu": True, "a": True, "chord": False},
+    "harvester": {"kappa": True, "lam": True, "eta": True},
+    "initial": {name: False for name in InitialConditions.labels()},
+}
+TOP_LEVEL = ("name",)
+
+
+def _check_keys(section: str, table: object, source: str) -> dict:
+    if not isinstance(table, dict):
+        raise ParameterError(f"{source}: [{section}] must be a table of keys, not {table!r}")
+    allowed = SCHEMA[section]
+    for key in table:
+        if key not in allowed:
+            raise ParameterError(
+                f"{source}: unknown key {section}.{key} = {table[key]!r}; "
+                f"allowed keys in [{section}] are {', '.join(allowed)}"
+            )
+    for key, required in allowed.items():
+        if required and key not in table:
+            raise ParameterError(
+                f"{source}: [{section}] is missing the required key {section}.{key}"
+            )
+    return table
+
+
+def case_from_table(table: dict, source: str = "case") -> Case:
+    """Build a :class:`Case` from the nested dictionary of a case file."""
+    for key in table:
+        if key not in SCHEMA and key not in TOP_LEVEL:
+            raise ParameterError(
+                f"{source}: unknown section or key {key!r}; allowed are "
+                f"{', '.join('[' + s + ']' for s in SCHEMA)} and {', '.join(TOP_LEVEL)}"
+            )
+    for section in ("structure", "aero"):
+        if section not in table:
+            raise ParameterError(f"{source}: the required section [{section}] is missing")
+    structure = Structure(**_check_keys("structure", table["structure"], source))
+    aero_table = dict(_check_keys("aero", table["aero"], source))
+    model = check_choice("aero.model", aero_table.pop("model"), AERO_MODELS)
+    if model == "quasi-steady":
+        aero = QuasiSteadyAerodynamics(**aero_table)
+    else:
+        if "chord" in aero_table:
+            raise ParameterError(
+                f"{source}: aero.chord = {aero_table['chord']!r} applies only to "
+                "aero.model = 'quasi-steady' (the unsteady model has c = 2b)"
+            )
+        aero = UnsteadyAerodynamics(**aero_table)
+    harvester = None
+    if "harvester" in table:
+        harvester = Harvester(**_check_keys("harvester", table["harvester"], source))
+    initial = InitialConditions(**_check_keys("initial", table.get("initial", {}), source))
+    name = table.get("name", Path(source).stem if source != "case" else "case")
+    if not isinstance(name, str):
+        raise ParameterError(f"{source}: name = {name!r} must be a string")
+    return Case(structure=structure, aero=aero, harvester=harvester, initial=initial, name=name)
+
+
+def case_to_table(case: Case) -> dict:
+    """The nested dictionary of a case file for ``case`` (inverse of :func:`case_from_table`)."""
+    table = case.to_dict()
+    table.pop("reading", None)
+    return table
+
+
+def to_toml(case: Case) -> str:
+    """A case file's text for ``case``."""
+    table = case_to_table(case)
+    lines = [f'name = "{table.pop("name")}"']
+    for section, values in table.items():
+        lines.append(f"\n[{section}]")
+        for key, value in values.items():
+            lines.append(f'{key} = "{value}"' if isinstance(value, str) else f"{key} = {value!r}")
+    return "\n".join(lines) + "\n"
+
+
+def load_case(path_or_preset: str | Path) -> Case:
+    """A case from a TOML file, or a preset by name (see :data:`aeroharvest.presets.PRESETS`)."""
+    text = str(path_or_preset)
+    if text in PRESETS:
+        return preset(text)
+    path = Path(text)
+    if not path.exists():
+        raise ParameterError(
+            f"case {text!r} is neither a case file nor a preset; presets are "
+            f"{', '.join(sorted(PRESETS))}"
+        )
+    try:
+        table = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{path}: not valid TOML: {exc}") from None
+    return case_from_table(table, str(path))
+
+
+def _parse_value(raw: str) -> object:
+    try:
+        return tomllib.loads(f"value = {raw}")["value"]
+    except tomllib.TOMLDecodeError:
+        return raw  # a bare word, e.g. aero.model=unsteady
+
+
+def with_overrides(
+    case: Case, assignments: list[str] | tuple[str, ...] = (), *, drop_harvester: bool = False
+) -> Case:
+    """``case`` with ``section.key=value`` assignments applied (values in TOML syntax).
+
+    ``drop_harvester`` removes the harvester (and the voltage's initial value).
+    """
+    table = copy.deepcopy(case_to_table(case))
+    explicit: set[str] = set()
+    for assignment in assignments:
+        if "=" not in assignment or "." not in assignment.split("=", 1)[0]:
+            raise ParameterError(
+                f"--set {assignment!r}: write section.key=value, e.g. harvester.kappa=8e-6"
+            )
+        target, raw = assignment.split("=", 1)
+        section, key = target.strip().split(".", 1)
+        if section not in SCHEMA:
+            raise ParameterError(
+                f"--set {assignment!r}: unknown section {section!r}; allowed are {', '.join(SCHEMA)}"
+            )
+        if key not in SCHEMA[section]:
+            raise ParameterError(
+                f"--set {assignment!r}: unknown key {section}.{key}; allowed keys in [{section}] "
+                f"are {', '.join(SCHEMA[section])}"
+            )
+        table.setdefault(section, {})[key] = _parse_value(raw.strip())
+        explicit.add(target.strip())
+    if "aero.model" in explicit and table["aero"]["model"] != case.aero.model_name:
+        # Keys that belong to the old model only go with it, unless set explicitly.
+        if "aero.chord" not in explicit:
+            table["aero"].pop("chord", None)
+        for lag in ("x1", "x2"):
+            if f"initial.{lag}" not in explicit:
+                table.get("initial", {}).pop(lag, None)
+    if drop_harvester:
+        table.pop("harvester", None)
+        table.get("initial", {}).pop("v", None)
+    return case_from_table(table, case.name)

@@ -1,0 +1,177 @@
+"""The ``aeroharvest`` command line. User mistakes go to stderr with exit code 2, no traceback."""
+
+from __future__ import annotations
+
+import functools
+import json
+import sys
+from pathlib import Path
+
+import click
+
+from aeroharvest.validation import ParameterError
+
+
+def _fail(message: str) -> None:
+    click.echo(f"error: {message}", err=True)
+    sys.exit(2)
+
+
+def user_errors(command):
+    """Turn a :class:`ParameterError` into a one-line message on stderr and exit code 2."""
+
+    @functools.wraps(command)
+    def wrapper(*args, **kwargs):
+        try:
+            return command(*args, **kwargs)
+        except ParameterError as exc:
+            _fail(str(exc))
+
+    return wrapper
+
+
+def case_options(command):
+    """The options every command that takes a CASE shares."""
+    command = click.option(
+        "--set",
+        "assignments",
+        multiple=True,
+        metavar="SECTION.KEY=VALUE",
+        help="Override one key of the case, e.g. --set harvester.kappa=8e-6 (repeatable).",
+    )(command)
+    command = click.option(
+        "--no-harvester", is_flag=True, help="Drop the harvester: the 2-DOF section."
+    )(command)
+    return click.argument("case", metavar="CASE")(command)
+
+
+def resolve_case(case: str, assignments, no_harvester: bool):
+    """The case named on the command line, with its overrides."""
+    from aeroharvest.casefile import load_case, with_overrides
+
+    return with_overrides(load_case(case), list(assignments), drop_harvester=no_harvester)
+
+
+def _echo_json(data: dict) -> None:
+    click.echo(json.dumps(data, indent=2, default=float))
+
+
+@click.group()
+@click.version_option(package_name="aeroharvest")
+def main() -> None:
+    """Nonlinear aeroelastic analysis of a typical section harvesting energy piezoelectrically.
+
+    CASE is a TOML case file or a preset name (see `aeroharvest presets`).
+    """
+
+
+@main.command()
+def presets() -> None:
+    """List the preset cases."""
+    from aeroharvest.presets import PRESETS
+
+    for name, factory in PRESETS.items():
+        click.echo(f"{name:28s} {(factory.__doc__ or '').splitlines()[0]}")
+
+
+@main.command()
+@case_options
+@click.option("--toml", "as_toml", is_flag=True, help="Print the case as a TOML case file.")
+@user_errors
+def show(case, assignments, no_harvester, as_toml) -> None:
+    """Print a case (after overrides)."""
+    from aeroharvest.casefile import to_toml
+
+    resolved = resolve_case(case, assignments, no_harvester)
+    if as_toml:
+        click.echo(to_toml(resolved), nl=False)
+    else:
+        _echo_json(resolved.to_dict())
+
+
+@main.command()
+@case_options
+@click.option(
+    "--max-speed",
+    type=float,
+    default=200.0,
+    show_default=True,
+    help="Highest speed U/(omega_h b) scanned.",
+)
+@click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+@user_errors
+def flutter(case, assignments, no_harvester, max_speed, as_json) -> None:
+    """Linear flutter (Hopf) speed and frequency from the eigenvalues of A(U)."""
+    from aeroharvest.analysis.stability import FlutterSettings, linear_flutter
+
+    result = linear_flutter(
+        resolve_case(case, assignments, no_harvester), FlutterSettings(max_speed=max_speed)
+    )
+    if as_json:
+        _echo_json(result.to_dict())
+        return
+    click.echo(
+        f"case:              {result.case.name} ({result.case.aero.model_name}, "
+        f"{result.case.aero.reading}, "
+        f"{'with' if result.case.harvester else 'without'} harvester)"
+    )
+    if result.speed is not None:
+        click.echo(f"flutter speed:     {result.speed:.12g}  (U / omega_h b)")
+        click.echo(f"flutter frequency: {result.frequency:.12g}  (omega / omega_h)")
+    if result.divergence_speed is not None:
+        click.echo(f"divergence speed:  {result.divergence_speed:.12g}")
+    click.echo(f"status:            {result.status}: {result.message}")
+
+
+@main.command()
+@case_options
+@click.option("--speed", type=float, required=True, help="Speed U/(omega_h b).")
+@click.option("--t-end", type=float, default=200.0, show_default=True, help="End time (omega_h t).")
+@click.option(
+    "--method", type=click.Choice(["rk4", "rkf45", "dop853"]), default="rk4", show_default=True
+)
+@click.option(
+    "--dt", type=float, default=None, help="RK4 step (default 0.02); first step otherwise."
+)
+@click.option("--rtol", type=float, default=1e-9, show_default=True, help="Adaptive methods.")
+@click.option("--atol", type=float, default=1e-12, show_default=True, help="Adaptive methods.")
+@click.option(
+    "--save-every", type=int, default=1, show_default=True, help="RK4: keep every N-th step."
+)
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Write the history to FILE.nc (NetCDF) or FILE.csv.",
+)
+@user_errors
+def simulate(
+    case, assignments, no_harvester, speed, t_end, method, dt, rtol, atol, save_every, out
+) -> None:
+    """Simulate a time history at one speed."""
+    from aeroharvest.analysis.simulate import simulate as run_simulation
+    from aeroharvest.storage import write_time_history
+
+    if out is not None and out.suffix not in (".nc", ".csv"):
+        raise ParameterError(f"--out {str(out)!r}: the file must end in .nc or .csv")
+    result = run_simulation(
+        resolve_case(case, assignments, no_harvester),
+        speed=speed,
+        t_end=t_end,
+        dt=dt,
+        method=method,
+        rtol=rtol,
+        atol=atol,
+        save_every=save_every,
+    )
+    click.echo(
+        f"{result.status}: {result.message}; {len(result.t)} samples to t = {result.t[-1]:.6g}",
+        err=out is None,
+    )
+    final = ", ".join(f"{k} = {v:.6g}" for k, v in zip(result.labels, result.y[-1], strict=True))
+    click.echo(f"final state: {final}", err=out is None)
+    if out is not None:
+        write_time_history(result, out)
+        click.echo(f"wrote {out}")
+    if result.status in ("non-finite",):
+        sys.exit(1)

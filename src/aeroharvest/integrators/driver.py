@@ -1,0 +1,239 @@
+"""One entry point to the integrators: compiled RK4 / RKF45 and SciPy's DOP853 reference."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from aeroharvest.integrators import kernels
+from aeroharvest.integrators.tableaus import TABLEAUS, Tableau
+from aeroharvest.validation import ParameterError, check_choice, check_range
+
+METHODS = ("rk4", "rkf45", "dop853")
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Trajectory:
+    """Samples of a solution of ``y' = A y + g y_k^3``: times, states and their derivatives.
+
+    ``derivative`` (``f(y)`` at each sample) makes cubic Hermite interpolation between samples
+    fourth-order accurate, which peak finding uses.
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    derivative: np.ndarray
+    status: int
+    message: str
+    method: str
+    steps: int
+    rejected_steps: int = 0
+
+    @property
+    def success(self) -> bool:
+        """Whether the run reached its end time."""
+        return self.status == kernels.SUCCESS
+
+
+def _bound_vector(n: int, bound: float | np.ndarray | None) -> np.ndarray:
+    if bound is None:
+        return np.full(n, np.inf)
+    vector = np.broadcast_to(np.asarray(bound, dtype=float), (n,)).copy()
+    return vector
+
+
+def integrate_fixed_step(
+    matrix: np.ndarray,
+    cubic: np.ndarray,
+    index: int,
+    y0: np.ndarray,
+    *,
+    t_end: float,
+    dt: float,
+    tableau: Tableau,
+    save_every: int = 1,
+    bound: np.ndarray | None = None,
+    t0: float = 0.0,
+) -> Trajectory:
+    """Fixed-step integration with any tableau (its propagated weights), compiled."""
+    n_steps = int(round((t_end - t0) / dt))
+    if n_steps < 1 or abs(n_steps * dt - (t_end - t0)) > 1e-9 * max(1.0, abs(t_end)):
+        raise ParameterError(
+            f"dt = {dt!r} must divide t_end - t0 = {t_end - t0!r} into a whole number of steps"
+        )
+    t, y, f, status, saved = kernels.integrate_fixed(
+        np.ascontiguousarray(matrix, dtype=float),
+        np.ascontiguousarray(cubic, dtype=float),
+        int(index),
+        np.ascontiguousarray(y0, dtype=float),
+        float(t0),
+        float(dt),
+        n_steps,
+        int(save_every),
+        _bound_vector(len(y0), bound),
+        tableau.matrix,
+        tableau.weights,
+    )
+    return Trajectory(
+        t=t[:saved],
+        y=y[:saved],
+        derivative=f[:saved],
+        status=int(status),
+        message=kernels.STATUS_MESSAGES[int(status)],
+        method=tableau.name,
+        steps=n_steps if status == kernels.SUCCESS else (saved - 1) * save_every,
+    )
+
+
+def integrate(
+    matrix: np.ndarray,
+    cubic: np.ndarray,
+    index: int,
+    y0: np.ndarray,
+    *,
+    t_end: float,
+    method: str = "rk4",
+    dt: float | None = None,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    save_every: int = 1,
+    bound: float | np.ndarray | None = None,
+    max_steps: int = 50_000_000,
+    first_step: float | None = None,
+    max_step: float | None = None,
+) -> Trajectory:
+    """Integrate ``y' = A y + g y[index]^3`` from ``t = 0`` to ``t_end``.
+
+    Parameters
+    ----------
+    method
+        ``"rk4"`` (fixed step ``dt``), ``"rkf45"`` (Fehlberg 4(5), adaptive, propagates order 4) or
+        ``"dop853"`` (SciPy, adaptive, the independent reference).
+    dt
+        Step of RK4 (required there); for the adaptive methods, the first step (optional).
+    rtol, atol
+        Tolerances of the adaptive methods.
+    save_every
+        RK4 only: keep every ``save_every``-th step.
+    bound
+        Largest allowed ``|y_i|`` (scalar or per state); past it the run stops with a status.
+    """
+    check_choice("method", method, METHODS)
+    t_end = check_range("t_end", t_end, above=0.0)
+    y0 = np.asarray(y0, dtype=float)
+    bounds = _bound_vector(len(y0), bound)
+    if method == "rk4":
+        if dt is None:
+            raise ParameterError("dt is required with method = 'rk4'")
+        check_range("dt", dt, above=0.0)
+        check_range("save_every", save_every, at_least=1)
+        return integrate_fixed_step(
+            matrix,
+            cubic,
+            index,
+            y0,
+            t_end=t_end,
+            dt=dt,
+            tableau=TABLEAUS["rk4"],
+            save_every=int(save_every),
+            bound=bounds,
+        )
+    check_range("rtol", rtol, above=0.0)
+    check_range("atol", atol, above=0.0)
+    if method == "rkf45":
+        tab = TABLEAUS["rkf45"]
+        h0 = dt if dt is not None else min(1e-2, t_end)
+        t, y, f, status, saved, rejected = kernels.integrate_adaptive(
+            np.ascontiguousarray(matrix, dtype=float),
+            np.ascontiguousarray(cubic, dtype=float),
+            int(index),
+            y0.copy(),
+            0.0,
+            float(t_end),
+            float(rtol),
+            float(atol),
+            float(h0),
+            float(max_step if max_step is not None else np.inf),
+            int(max_steps),
+            bounds,
+            tab.matrix,
+            tab.weights,
+            tab.error_weights,
+            float(tab.error_order - 1),
+        )
+        return Trajectory(
+            t=t[:saved],
+            y=y[:saved],
+            derivative=f[:saved],
+            status=int(status),
+            message=kernels.STATUS_MESSAGES[int(status)],
+            method="rkf45",
+            steps=saved - 1,
+            rejected_steps=int(rejected),
+        )
+    return _integrate_scipy(
+        matrix,
+        cubic,
+        index,
+        y0,
+        t_end=t_end,
+        rtol=rtol,
+        atol=atol,
+        bounds=bounds,
+        first_step=first_step,
+        max_step=max_step if max_step is not None else np.inf,
+    )
+
+
+def numpy_rhs(matrix: np.ndarray, cubic: np.ndarray, index: int):
+    """The right-hand side as a NumPy function ``f(t, y)`` (for SciPy and for checks)."""
+
+    def f(_t: float, y: np.ndarray) -> np.ndarray:
+        return matrix @ y + cubic * y[index] ** 3
+
+    return f
+
+
+def _integrate_scipy(matrix, cubic, index, y0, *, t_end, rtol, atol, bounds, first_step, max_step):
+    f = numpy_rhs(np.asarray(matrix, float), np.asarray(cubic, float), index)
+    finite = np.isfinite(bounds)
+
+    def out_of_bounds(_t, y):
+        if not finite.any():
+            return 1.0
+        return float(np.min(bounds[finite] - np.abs(y[finite])))
+
+    out_of_bounds.terminal = True
+    sol = solve_ivp(
+        f,
+        (0.0, t_end),
+        y0,
+        method="DOP853",
+        rtol=rtol,
+        atol=atol,
+        events=out_of_bounds,
+        first_step=first_step,
+        max_step=max_step,
+    )
+    ys = sol.y.T.copy()
+    derivative = np.array([f(0.0, row) for row in ys])
+    if sol.status == 1:
+        status = kernels.OUT_OF_BOUNDS
+    elif sol.status < 0 or not np.all(np.isfinite(ys)):
+        status = kernels.NON_FINITE
+    else:
+        status = kernels.SUCCESS
+    message = kernels.STATUS_MESSAGES[status]
+    if sol.status < 0:
+        message = f"{message} (SciPy: {sol.message})"
+    return Trajectory(
+        t=sol.t.copy(),
+        y=ys,
+        derivative=derivative,
+        status=status,
+        message=message,
+        method="dop853",
+        steps=len(sol.t) - 1,
+    )

@@ -1,0 +1,23 @@
+"""The model: structure, aerodynamics, harvester, and the system they compose."""
+
+from aeroharvest.model.aerodynamics import (
+    QuasiSteadyAerodynamics,
+    UnsteadyAerodynamics,
+    WagnerApproximation,
+)
+from aeroharvest.model.case import Case, DimensionalSection, InitialConditions
+from aeroharvest.model.harvester import Harvester
+from aeroharvest.model.structure import Structure
+from aeroharvest.model.system import AeroelasticSystem
+
+__all__ = [
+    "AeroelasticSystem",
+    "Case",
+    "DimensionalSection",
+    "Harvester",
+    "InitialConditions",
+    "QuasiSteadyAerodynamics",
+    "Structure",
+    "UnsteadyAerodynamics",
+    "WagnerApproximation",
+]

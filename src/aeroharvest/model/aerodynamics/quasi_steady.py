@@ -1,0 +1,79 @@
+"""Quasi-steady aerodynamics of Dimitriadis (2017), the seed's Eq. (2), with every term as written.
+
+Besides the thin-airfoil terms (:mod:`.thin_airfoil`, with ``Q_c = Q``), Eq. (2) has a last moment
+term ``-(1/16) rho U c^3 pi alpha_dot``, i.e. ``-(c/b)^3/(16 mu) U alpha'`` dimensionless.
+
+Readings of the chord: the canonical one is ``c = 2b`` (``chord = 2``); the paper's parameter list
+prints ``c = b/2`` (``chord = 0.5``), which puts the flexural axis behind the trailing edge. Both are
+selectable (``../shared/docs/model.md`` Sec. 3).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from aeroharvest.model.aerodynamics.thin_airfoil import ThinAirfoilTerms
+from aeroharvest.model.loads import LinearLoads
+from aeroharvest.validation import check_range
+
+CANONICAL_CHORD = 2.0
+LITERAL_CHORD = 0.5
+
+
+@dataclass(frozen=True, kw_only=True)
+class QuasiSteadyAerodynamics:
+    """Dimitriadis' quasi-steady loads, Eq. (2) of the seed paper.
+
+    Parameters
+    ----------
+    mu
+        Mass ratio ``m / (pi rho b^2)``.
+    a
+        Elastic-axis position in semichords aft of mid-chord (``x_f = b (1 + a)``).
+    chord
+        ``c / b``: 2 in the canonical reading, 0.5 in the paper's literal ``c = b/2``.
+    """
+
+    mu: float
+    a: float
+    chord: float = CANONICAL_CHORD
+
+    model_name = "quasi-steady"
+    state_labels = ()
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "mu", check_range("aero.mu", self.mu, above=0.0))
+        set_(
+            self,
+            "a",
+            check_range(
+                "aero.a",
+                self.a,
+                at_least=-1.0,
+                at_most=1.0,
+                meaning="elastic axis between leading (-1) and trailing (+1) edge",
+            ),
+        )
+        set_(self, "chord", check_range("aero.chord", self.chord, above=0.0, meaning="c / b"))
+
+    @property
+    def reading(self) -> str:
+        """Which reading of the paper's chord this model uses."""
+        if self.chord == CANONICAL_CHORD:
+            return "canonical (c = 2b)"
+        if self.chord == LITERAL_CHORD:
+            return "literal (c = b/2)"
+        return f"custom (c = {self.chord:g} b)"
+
+    def loads(self, speed: float) -> LinearLoads:
+        """Linear loads at dimensionless speed ``U/(omega_h b)``."""
+        terms = ThinAirfoilTerms(self.mu, self.a, self.chord)
+        weights = terms.circulatory_weights(speed)
+        damping = terms.noncirculatory_damping(speed)
+        damping = damping - np.outer(weights, terms.downwash_velocity())
+        damping[1, 1] += self.chord**3 / (16.0 * self.mu) * speed
+        stiffness = -np.outer(weights, terms.downwash_displacement(speed))
+        return LinearLoads(mass=terms.mass(), damping=damping, stiffness=stiffness)

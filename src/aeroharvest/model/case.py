@@ -1,0 +1,154 @@
+"""A case: the parts of the model composed, plus the initial conditions of the paper's simulations."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+from aeroharvest.model.aerodynamics import (
+    Aerodynamics,
+    QuasiSteadyAerodynamics,
+    UnsteadyAerodynamics,
+)
+from aeroharvest.model.harvester import Harvester
+from aeroharvest.model.structure import Structure
+from aeroharvest.validation import ParameterError, check_range, check_real
+
+MECHANICAL_LABELS = ("h", "alpha", "h_dot", "alpha_dot")
+
+
+@dataclass(frozen=True, kw_only=True)
+class InitialConditions:
+    """Initial state (dimensionless): displacements, rates, aerodynamic lag states, voltage.
+
+    ``x1, x2`` are the lag states of the unsteady model (:mod:`~aeroharvest.model.aerodynamics.unsteady`)
+    and ``v`` the voltage; a state the case does not have must stay 0.
+    """
+
+    h: float = 0.0
+    alpha: float = 0.0
+    h_dot: float = 0.0
+    alpha_dot: float = 0.0
+    x1: float = 0.0
+    x2: float = 0.0
+    v: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in self.labels():
+            object.__setattr__(self, name, check_real(f"initial.{name}", getattr(self, name)))
+
+    @staticmethod
+    def labels() -> tuple[str, ...]:
+        """Every state an initial condition can be given for."""
+        return ("h", "alpha", "h_dot", "alpha_dot", "x1", "x2", "v")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Case:
+    """The typical section with its aerodynamics, an optional harvester and initial conditions.
+
+    Vary a case with :func:`dataclasses.replace` (or :func:`aeroharvest.casefile.with_overrides`).
+    """
+
+    structure: Structure
+    aero: Aerodynamics
+    harvester: Harvester | None = None
+    initial: InitialConditions = field(default_factory=InitialConditions)
+    name: str = "case"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.structure, Structure):
+            raise ParameterError(f"structure = {self.structure!r} must be a Structure")
+        if not isinstance(self.aero, QuasiSteadyAerodynamics | UnsteadyAerodynamics):
+            raise ParameterError(f"aero = {self.aero!r} must be an aerodynamic model")
+        if self.harvester is not None and not isinstance(self.harvester, Harvester):
+            raise ParameterError(f"harvester = {self.harvester!r} must be a Harvester or None")
+        present = set(self.state_labels)
+        for name in InitialConditions.labels():
+            value = getattr(self.initial, name)
+            if name not in present and value != 0.0:
+                raise ParameterError(
+                    f"initial.{name} = {value!r} is given, but this case has no state {name!r} "
+                    f"(its states are {', '.join(self.state_labels)})"
+                )
+
+    @property
+    def state_labels(self) -> tuple[str, ...]:
+        """The state layout, named once: mechanical, aerodynamic lag, electrical."""
+        labels = MECHANICAL_LABELS + tuple(self.aero.state_labels)
+        if self.harvester is not None:
+            labels += tuple(self.harvester.state_labels)
+        return labels
+
+    def to_dict(self) -> dict:
+        """The case as the nested dictionary of a case file."""
+        aero = {"model": self.aero.model_name, "mu": self.aero.mu, "a": self.aero.a}
+        if isinstance(self.aero, QuasiSteadyAerodynamics):
+            aero["chord"] = self.aero.chord
+        out: dict = {"name": self.name, "structure": asdict(self.structure), "aero": aero}
+        if self.harvester is not None:
+            out["harvester"] = asdict(self.harvester)
+        out["initial"] = {k: getattr(self.initial, k) for k in self.state_labels}
+        out["reading"] = self.aero.reading
+        return out
+
+
+@dataclass(frozen=True, kw_only=True)
+class DimensionalSection:
+    """The paper's dimensional list, converted to the dimensionless groups.
+
+    Parameters
+    ----------
+    rho
+        Air density, kg/m^3.
+    b
+        Semichord, m.
+    m
+        Wing mass per unit span, kg/m.
+    omega_h
+        Uncoupled plunge frequency, rad/s (sets the speed scale ``U = U_bar omega_h b``).
+    x_f
+        Flexural axis from the leading edge, m.
+    c
+        Chord, m (``2 b`` in the canonical reading; the paper's list prints ``b/2``).
+    """
+
+    rho: float
+    b: float
+    m: float
+    omega_h: float
+    x_f: float
+    c: float
+
+    def __post_init__(self) -> None:
+        for name in ("rho", "b", "m", "omega_h", "c"):
+            object.__setattr__(
+                self, name, check_range(f"dimensional.{name}", getattr(self, name), above=0.0)
+            )
+        object.__setattr__(self, "x_f", check_real("dimensional.x_f", self.x_f))
+
+    @property
+    def mu(self) -> float:
+        """Mass ratio ``m / (pi rho b^2)``."""
+        return self.m / (math.pi * self.rho * self.b**2)
+
+    @property
+    def a(self) -> float:
+        """Elastic axis in semichords aft of mid-chord, ``x_f/b - 1``."""
+        return self.x_f / self.b - 1.0
+
+    def quasi_steady(self) -> QuasiSteadyAerodynamics:
+        """Quasi-steady aerodynamics with this section's ``mu``, ``a`` and chord."""
+        return QuasiSteadyAerodynamics(mu=self.mu, a=self.a, chord=self.c / self.b)
+
+    def unsteady(self) -> UnsteadyAerodynamics:
+        """Unsteady aerodynamics with this section's ``mu`` and ``a`` (chord is ``2b`` there)."""
+        return UnsteadyAerodynamics(mu=self.mu, a=self.a)
+
+    def dimensionless_speed(self, speed: float) -> float:
+        """``U / (omega_h b)`` for a speed in m/s."""
+        return speed / (self.omega_h * self.b)
+
+    def dimensional_speed(self, speed: float) -> float:
+        """Speed in m/s for a dimensionless ``U_bar``."""
+        return speed * self.omega_h * self.b

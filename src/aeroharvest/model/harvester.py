@@ -1,0 +1,67 @@
+"""The piezoelectric harvesting circuit of Eq. (1), coupled to plunge.
+
+    eta v' + v / lambda + kappa h' = 0,   and  ``-kappa v`` on the plunge row.
+
+Eliminating ``v`` at a Laplace variable ``s`` adds ``kappa^2 lambda s / (eta lambda s + 1)`` to the
+plunge stiffness: 0 at short circuit (``lambda -> 0``), ``kappa^2 / eta`` at open circuit
+(``lambda -> infinity``). That form is well scaled for every ``lambda`` and is what the flutter
+refinement uses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from aeroharvest.model.loads import LinearLoads
+from aeroharvest.validation import check_range
+
+
+@dataclass(frozen=True, kw_only=True)
+class Harvester:
+    """Piezoelectric harvester parameters (dimensionless, Marqui Jr and Erturk 2013 scaling).
+
+    Parameters
+    ----------
+    kappa
+        Electromechanical coupling.
+    lam
+        Load resistance ``lambda``.
+    eta
+        Equivalent capacitance (printed ``n`` in the paper's parameter lists).
+    """
+
+    kappa: float
+    lam: float
+    eta: float
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "kappa", check_range("harvester.kappa", self.kappa, at_least=0.0))
+        set_(self, "lam", check_range("harvester.lam", self.lam, above=0.0))
+        set_(self, "eta", check_range("harvester.eta", self.eta, above=0.0))
+
+    @property
+    def time_constant(self) -> float:
+        """Electrical time constant ``eta * lambda`` (in units of ``1/omega_h``)."""
+        return self.eta * self.lam
+
+    state_labels = ("v",)
+
+    def loads(self) -> LinearLoads:
+        """The circuit as loads on the section: ``+kappa v`` on plunge, ``v' = -(kappa h' + v/lambda)/eta``."""
+        return LinearLoads(
+            output=np.array([[self.kappa], [0.0]]),
+            input_displacement=np.zeros((1, 2)),
+            input_velocity=np.array([[-self.kappa / self.eta, 0.0]]),
+            dynamics=np.array([[-1.0 / (self.eta * self.lam)]]),
+        )
+
+    def plunge_impedance(self, s: complex) -> complex:
+        """Stiffness the circuit adds to the plunge row at Laplace variable ``s``."""
+        return self.kappa**2 * self.lam * s / (self.eta * self.lam * s + 1.0)
+
+    def plunge_impedance_derivative(self, s: complex) -> complex:
+        """Derivative of :meth:`plunge_impedance` with respect to ``s``."""
+        return self.kappa**2 * self.lam / (self.eta * self.lam * s + 1.0) ** 2

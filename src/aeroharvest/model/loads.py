@@ -1,0 +1,56 @@
+"""Linear loads on the section and the internal states that carry them (the interface of the parts).
+
+Every part that acts on the section (an aerodynamic model, the harvester) is described at a given
+speed by a :class:`LinearLoads`: the generalised force it adds on ``q = (h, alpha)`` is
+
+    F = -mass q'' - damping q' - stiffness q + output z,
+    z' = input_displacement q + input_velocity q' + dynamics z,
+
+with ``z`` the part's own internal states (aerodynamic lag states, the voltage). Eliminating ``z`` at
+a Laplace variable ``s`` gives the part's impedance (:meth:`LinearLoads.impedance`), which is what
+the well-scaled flutter refinement works with.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+def _empty(rows: int, cols: int) -> np.ndarray:
+    return np.zeros((rows, cols))
+
+
+@dataclass(frozen=True, kw_only=True)
+class LinearLoads:
+    """Linear generalised loads on ``(h, alpha)`` with ``n`` internal states (see module docstring)."""
+
+    mass: np.ndarray = field(default_factory=lambda: _empty(2, 2))
+    damping: np.ndarray = field(default_factory=lambda: _empty(2, 2))
+    stiffness: np.ndarray = field(default_factory=lambda: _empty(2, 2))
+    output: np.ndarray = field(default_factory=lambda: _empty(2, 0))
+    input_displacement: np.ndarray = field(default_factory=lambda: _empty(0, 2))
+    input_velocity: np.ndarray = field(default_factory=lambda: _empty(0, 2))
+    dynamics: np.ndarray = field(default_factory=lambda: _empty(0, 0))
+
+    @property
+    def internal_state_count(self) -> int:
+        """Number of internal states ``z``."""
+        return self.dynamics.shape[0]
+
+    def impedance(self, s: complex) -> tuple[np.ndarray, np.ndarray]:
+        """Impedance ``Z(s)`` (``F = -Z(s) q``) and its derivative ``dZ/ds``, both 2x2 complex."""
+        z_value = self.mass * s**2 + self.damping * s + self.stiffness
+        z_slope = 2.0 * self.mass * s + self.damping
+        n = self.internal_state_count
+        if n:
+            resolvent = np.linalg.inv(s * np.eye(n) - self.dynamics)
+            drive = self.input_displacement + self.input_velocity * s
+            transfer = resolvent @ drive
+            z_value = z_value - self.output @ transfer
+            # d/ds (sI - F)^-1 = -(sI - F)^-2
+            z_slope = z_slope - self.output @ (
+                -resolvent @ transfer + resolvent @ self.input_velocity
+            )
+        return z_value.astype(complex), z_slope.astype(complex)

@@ -1,0 +1,125 @@
+"""The assembled first-order system of Eq. (3): ``y' = A(U) y + g h^3``.
+
+The state layout is the case's (:attr:`Case.state_labels`):
+``(h, alpha, h_dot, alpha_dot[, x1, x2][, v])``. With ``q = (h, alpha)`` and the parts' internal
+states ``z`` (aerodynamic lag, voltage), each part contributing a :class:`LinearLoads`::
+
+    M q'' = -K q - C q' + sum(output_i z_i) - (delta h^3, 0),
+    z_i'  = input_displacement_i q + input_velocity_i q' + dynamics_i z_i,
+
+with ``M, C, K`` the structural matrices plus the parts'. ``delta h^3`` does not enter ``A``: the
+linearisation at the origin, and so the linear flutter (Hopf) speed, is that of the linear section.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from aeroharvest.model.case import Case
+from aeroharvest.model.loads import LinearLoads
+
+
+@dataclass(frozen=True)
+class AeroelasticSystem:
+    """Linear state matrix, cubic term and impedance of a :class:`Case` (see module docstring)."""
+
+    case: Case
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        """State labels, in the order of the state vector."""
+        return self.case.state_labels
+
+    @property
+    def size(self) -> int:
+        """Number of states."""
+        return len(self.labels)
+
+    def parts(self, speed: float) -> list[LinearLoads]:
+        """Loads of every part at ``speed``, in state order (aerodynamics, then harvester)."""
+        parts = [self.case.aero.loads(speed)]
+        if self.case.harvester is not None:
+            parts.append(self.case.harvester.loads())
+        return parts
+
+    def mass_matrix(self) -> np.ndarray:
+        """Total mass matrix on ``(h, alpha)``: structure plus apparent mass."""
+        return self.case.structure.mass_matrix() + self.case.aero.loads(0.0).mass
+
+    def state_matrix(self, speed: float) -> np.ndarray:
+        """The linear state matrix ``A(U)`` of Eq. (3) at dimensionless speed ``U/(omega_h b)``."""
+        structure = self.case.structure
+        parts = self.parts(speed)
+        mass = structure.mass_matrix() + sum(p.mass for p in parts)
+        damping = structure.damping_matrix() + sum(p.damping for p in parts)
+        stiffness = structure.stiffness_matrix() + sum(p.stiffness for p in parts)
+        inverse_mass = np.linalg.inv(mass)
+        n = self.size
+        matrix = np.zeros((n, n))
+        matrix[0:2, 2:4] = np.eye(2)
+        matrix[2:4, 0:2] = -inverse_mass @ stiffness
+        matrix[2:4, 2:4] = -inverse_mass @ damping
+        row = 4
+        for part in parts:
+            k = part.internal_state_count
+            block = slice(row, row + k)
+            matrix[2:4, block] = inverse_mass @ part.output
+            matrix[block, 0:2] = part.input_displacement
+            matrix[block, 2:4] = part.input_velocity
+            matrix[block, block] = part.dynamics
+            row += k
+        return matrix
+
+    def state_matrix_coefficients(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(A0, A1, A2)`` with ``A(U) = A0 + U A1 + U^2 A2`` (exact: ``A`` is quadratic in ``U``).
+
+        Lets a whole range of speeds be assembled at once, as a stack.
+        """
+        at_zero = self.state_matrix(0.0)
+        at_plus = self.state_matrix(1.0)
+        at_minus = self.state_matrix(-1.0)
+        return at_zero, 0.5 * (at_plus - at_minus), 0.5 * (at_plus + at_minus) - at_zero
+
+    def state_matrices(self, speeds: np.ndarray) -> np.ndarray:
+        """``A(U)`` for every speed in ``speeds``, stacked (shape ``(len(speeds), n, n)``)."""
+        a0, a1, a2 = self.state_matrix_coefficients()
+        u = np.asarray(speeds, dtype=float)[:, None, None]
+        return a0 + u * a1 + u**2 * a2
+
+    def cubic_vector(self) -> np.ndarray:
+        """``g`` such that the nonlinear part of the right-hand side is ``g h^3``."""
+        g = np.zeros(self.size)
+        g[2:4] = np.linalg.solve(self.mass_matrix(), np.array([-self.case.structure.delta, 0.0]))
+        return g
+
+    def initial_state(self) -> np.ndarray:
+        """The case's initial conditions in state order."""
+        return np.array([getattr(self.case.initial, name) for name in self.labels], dtype=float)
+
+    def impedance(self, s: complex, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        """Reduced 2x2 impedance ``Z(s)`` on ``(h, alpha)`` with every internal state eliminated.
+
+        ``det Z(s) = 0`` exactly at the eigenvalues of ``A(U)`` that belong to the section's modes.
+        Rational in ``s`` and free of the electrical time-scale's bad scaling. Also returns ``dZ/ds``.
+        """
+        structure = self.case.structure
+        value = (
+            structure.mass_matrix() * s**2
+            + structure.damping_matrix() * s
+            + structure.stiffness_matrix()
+        ).astype(complex)
+        slope = (2.0 * structure.mass_matrix() * s + structure.damping_matrix()).astype(complex)
+        for part in self.parts(speed):
+            part_value, part_slope = part.impedance(s)
+            value = value + part_value
+            slope = slope + part_slope
+        return value, slope
+
+    def characteristic(self, s: complex, speed: float) -> tuple[complex, complex]:
+        """``det Z(s)`` and its derivative with respect to ``s``."""
+        z, dz = self.impedance(s, speed)
+        value = z[0, 0] * z[1, 1] - z[0, 1] * z[1, 0]
+        slope = dz[0, 0] * z[1, 1] + z[0, 0] * dz[1, 1] - dz[0, 1] * z[1, 0] - z[0, 1] * dz[1, 0]
+        return complex(value), complex(slope)

@@ -1,0 +1,66 @@
+"""Validation of user input: every message names the field, the value and what is allowed."""
+
+from __future__ import annotations
+
+import math
+from numbers import Real
+
+
+class ParameterError(ValueError):
+    """A parameter, a case-file entry or an option has a value that is not allowed."""
+
+
+def check_real(field: str, value: object) -> float:
+    """Return ``value`` as a finite float, or raise naming ``field``."""
+    if isinstance(value, bool) or not isinstance(value, Real):
+        raise ParameterError(
+            f"{field} = {value!r} has type {type(value).__name__}: a real number is required"
+        )
+    number = float(value)
+    if not math.isfinite(number):
+        raise ParameterError(f"{field} = {value!r} is not finite: a finite real number is required")
+    return number
+
+
+def check_range(
+    field: str,
+    value: object,
+    *,
+    above: float | None = None,
+    at_least: float | None = None,
+    below: float | None = None,
+    at_most: float | None = None,
+    meaning: str = "",
+) -> float:
+    """Return ``value`` as float after checking it lies in the stated range.
+
+    ``above``/``below`` are strict bounds, ``at_least``/``at_most`` inclusive ones.
+    """
+    number = check_real(field, value)
+    bounds = []
+    ok = True
+    if above is not None:
+        bounds.append(f"> {above:g}")
+        ok &= number > above
+    if at_least is not None:
+        bounds.append(f">= {at_least:g}")
+        ok &= number >= at_least
+    if below is not None:
+        bounds.append(f"< {below:g}")
+        ok &= number < below
+    if at_most is not None:
+        bounds.append(f"<= {at_most:g}")
+        ok &= number <= at_most
+    if not ok:
+        allowed = " and ".join(bounds)
+        extra = f" ({meaning})" if meaning else ""
+        raise ParameterError(f"{field} = {value!r} is out of range: allowed is {allowed}{extra}")
+    return number
+
+
+def check_choice(field: str, value: object, choices: tuple[str, ...]) -> str:
+    """Return ``value`` if it is one of ``choices``, or raise listing them."""
+    if not isinstance(value, str) or value not in choices:
+        listed = ", ".join(repr(c) for c in choices)
+        raise ParameterError(f"{field} = {value!r} is not allowed: choose one of {listed}")
+    return value

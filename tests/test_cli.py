@@ -1,0 +1,83 @@
+"""The command line: results, files, and user mistakes as one line on stderr with exit code 2."""
+
+import json
+import shutil
+import subprocess
+
+import pytest
+import xarray as xr
+from click.testing import CliRunner
+
+from aeroharvest import flutter, load_case
+from aeroharvest.cli import main
+
+
+def run(*args):
+    return CliRunner().invoke(main, list(args))
+
+
+def test_flutter_json_has_the_speed_frequency_and_case():
+    result = run("flutter", "seed-quasi-steady", "--json")
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.output)
+    expected = flutter("seed-quasi-steady")
+    assert data["flutter_speed"] == pytest.approx(expected.speed, rel=1e-14)
+    assert data["flutter_frequency"] == pytest.approx(expected.frequency, rel=1e-14)
+    assert data["case"]["harvester"]["kappa"] == 5e-6
+
+
+def test_flutter_overrides_and_no_harvester():
+    data = json.loads(run("flutter", "seed-unsteady", "--no-harvester", "--json").output)
+    assert "harvester" not in data["case"]
+    data = json.loads(
+        run("flutter", "seed-quasi-steady", "--set", "harvester.kappa=8e-6", "--json").output
+    )
+    assert data["case"]["harvester"]["kappa"] == 8e-6
+
+
+@pytest.mark.parametrize("suffix", [".nc", ".csv"])
+def test_simulate_writes_a_file(tmp_path, suffix):
+    out = tmp_path / f"run{suffix}"
+    result = run(
+        "simulate", "seed-quasi-steady", "--speed", "2.1", "--t-end", "10", "--out", str(out)
+    )
+    assert result.exit_code == 0, result.output
+    if suffix == ".nc":
+        data = xr.load_dataset(out)
+        assert set(load_case("seed-quasi-steady").state_labels) <= set(data.data_vars)
+        assert data.attrs["status"] == "completed"
+    else:
+        assert out.read_text().splitlines()[0] == "t,h,alpha,h_dot,alpha_dot,v"
+
+
+@pytest.mark.parametrize(
+    "args,words",
+    [
+        (["flutter", "nope"], ["neither a case file nor a preset"]),
+        (["flutter", "seed-quasi-steady", "--set", "structure.beta=-2"], ["structure.beta", "> 0"]),
+        (["simulate", "seed-quasi-steady", "--speed", "-1"], ["speed", ">= 0"]),
+        (["simulate", "seed-quasi-steady", "--speed", "1", "--out", "x.txt"], [".nc or .csv"]),
+        (
+            ["simulate", "seed-quasi-steady", "--speed", "1", "--t-end", "1", "--dt", "0.3"],
+            ["whole number of steps"],
+        ),
+    ],
+)
+def test_user_mistakes_are_one_line_errors(args, words):
+    result = run(*args)
+    assert result.exit_code == 2
+    assert "Traceback" not in result.output
+    for word in words:
+        assert word in result.output
+
+
+@pytest.mark.skipif(shutil.which("aeroharvest") is None, reason="console script not installed")
+def test_installed_command_reports_errors_on_stderr():
+    proc = subprocess.run(
+        ["aeroharvest", "flutter", "seed-quasi-steady", "--set", "aero.mu=0"],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("error: aero.mu = 0")
+    assert "Traceback" not in proc.stderr

@@ -1,0 +1,148 @@
+"""Linear flutter: the defining property, published values, the electrical limits."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from aeroharvest import FlutterSettings, Harvester, flutter, linear_flutter
+from aeroharvest.analysis.stability import eigenvalue_sweep
+
+from .conftest import without_harvester
+
+
+@pytest.mark.parametrize("name", ["seed-quasi-steady", "seed-unsteady", "lee-price-wong-1999"])
+def test_critical_real_part_is_zero_at_the_flutter_speed(name):
+    result = flutter(name)
+    assert result.status == "flutter"
+    # Plain eig of the state matrix at the reported speed, not the refinement's own function.
+    from aeroharvest import AeroelasticSystem
+
+    values = np.linalg.eigvals(AeroelasticSystem(result.case).state_matrix(result.speed))
+    critical = values[np.argmin(np.abs(values - 1j * result.frequency))]
+    assert abs(critical.real) < 1e-9
+    assert abs(critical.imag - result.frequency) < 1e-9
+    # and it is the only crossing: just below, every mode is stable; just above, one is not.
+    below = np.linalg.eigvals(
+        AeroelasticSystem(result.case).state_matrix(result.speed * (1 - 1e-6))
+    )
+    above = np.linalg.eigvals(
+        AeroelasticSystem(result.case).state_matrix(result.speed * (1 + 1e-6))
+    )
+    assert below.real.max() < 0 < above.real.max()
+
+
+def test_lee_price_wong_1999_published_flutter_speed():
+    # Lee, Price & Wong (1999), Prog. Aerosp. Sci. 35: U*/(b omega_alpha) = 6.2851 for
+    # mu = 100, a = -0.5, x_alpha = 0.25, r_alpha = 0.5, omega_h/omega_alpha = 0.2 (model.md Sec. 4).
+    result = flutter("lee-price-wong-1999")
+    gamma = result.case.structure.gamma
+    assert result.speed / gamma == pytest.approx(6.2851, abs=5e-5)
+
+
+def test_short_circuit_limit_gives_the_2dof_flutter_speed(seed_qs):
+    bare = flutter(without_harvester(seed_qs))
+    for lam in (1e-6, 1e-4):
+        shorted = flutter(
+            dataclasses.replace(
+                seed_qs,
+                harvester=Harvester(
+                    kappa=seed_qs.harvester.kappa, lam=lam, eta=seed_qs.harvester.eta
+                ),
+            )
+        )
+        assert shorted.speed == pytest.approx(bare.speed, rel=1e-10)
+        assert shorted.frequency == pytest.approx(bare.frequency, rel=1e-10)
+
+
+@pytest.mark.parametrize("fixture", ["seed_qs", "seed_unsteady"])
+def test_open_circuit_limit_is_the_2dof_with_stiffened_plunge(fixture, request):
+    # lambda -> infinity adds kappa^2/eta to the plunge stiffness. Rescaling time by
+    # s = sqrt(1 + kappa^2/eta) maps that to a 2-DOF section with zeta/s, gamma/s and U/s:
+    # so U_open = s * U_flutter(2-DOF with zeta_h/s, zeta_alpha/s, gamma/s).
+    case = request.getfixturevalue(fixture)
+    h = case.harvester
+    scale = np.sqrt(1.0 + h.kappa**2 / h.eta)
+    st = case.structure
+    rescaled = dataclasses.replace(
+        without_harvester(case),
+        structure=dataclasses.replace(
+            st, zeta_h=st.zeta_h / scale, zeta_alpha=st.zeta_alpha / scale, gamma=st.gamma / scale
+        ),
+    )
+    expected = flutter(rescaled)
+
+    def at(lam):
+        return flutter(
+            dataclasses.replace(case, harvester=Harvester(kappa=h.kappa, lam=lam, eta=h.eta))
+        )
+
+    # At finite lambda the circuit leaves a damping of relative size 1/(eta lambda omega): the
+    # flutter speed approaches the open-circuit one as 1/lambda (1.7e-8 relative at 1e15).
+    errors = [at(lam).speed - scale * expected.speed for lam in (1e15, 1e17, 1e19)]
+    assert abs(errors[0]) < 1e-7 * expected.speed
+    assert errors[0] / errors[1] == pytest.approx(100.0, rel=1e-3)
+    assert abs(errors[2]) < 1e-11 * expected.speed
+    assert at(1e19).frequency == pytest.approx(scale * expected.frequency, rel=1e-11)
+
+
+def test_flutter_speed_is_smooth_across_the_load_resistance(seed_qs):
+    lams = np.logspace(-6, 15, 43)
+    speeds = np.array(
+        [
+            flutter(
+                dataclasses.replace(
+                    seed_qs,
+                    harvester=Harvester(
+                        kappa=seed_qs.harvester.kappa, lam=lam, eta=seed_qs.harvester.eta
+                    ),
+                )
+            ).speed
+            for lam in lams
+        ]
+    )
+    assert np.all(np.isfinite(speeds))
+    # One hump: rising from the short-circuit value, falling to the open-circuit one, with its
+    # peak where the circuit's time constant matches the flutter frequency, eta lambda omega ~ 1.
+    peak = int(np.argmax(speeds))
+    assert np.all(np.diff(speeds[: peak + 1]) >= -1e-12)
+    assert np.all(np.diff(speeds[peak:]) <= 1e-12)
+    omega = flutter(seed_qs).frequency
+    assert 1 / 3 < lams[peak] * seed_qs.harvester.eta * omega < 3
+
+
+def test_harvester_raises_the_flutter_speed(seed_qs, seed_unsteady):
+    for case in (seed_qs, seed_unsteady):
+        assert flutter(case).speed > flutter(without_harvester(case)).speed
+
+
+def test_delta_does_not_move_the_hopf_point(seed_qs):
+    linear = dataclasses.replace(
+        seed_qs, structure=dataclasses.replace(seed_qs.structure, delta=0.0)
+    )
+    assert flutter(linear).speed == flutter(seed_qs).speed
+
+
+def test_no_flutter_in_range_is_a_status_not_an_error(seed_qs):
+    result = linear_flutter(seed_qs, FlutterSettings(max_speed=1.0))
+    assert result.status == "stable" and result.speed is None
+    assert "max_speed" in result.message
+
+
+def test_eigenvalue_sweep_tracks_modes_continuously(seed_qs):
+    sweep = eigenvalue_sweep(seed_qs, np.linspace(0.05, 2.4, 200))
+    assert sweep.eigenvalues.shape == (200, 5)
+    # each row is the whole spectrum, permuted
+    raw = np.sort_complex(
+        np.linalg.eigvals(
+            __import__("aeroharvest").AeroelasticSystem(seed_qs).state_matrix(sweep.speeds[-1])
+        )
+    )
+    np.testing.assert_allclose(np.sort_complex(sweep.eigenvalues[-1]), raw, atol=1e-12)
+    # the flutter mode (highest frequency) is followed without jumps; the slower pair meets the
+    # real axis near U = 2.06 (a square-root branch point), so no such bound holds for it
+    flutter_mode = int(np.argmax(sweep.frequency[0]))
+    assert np.abs(np.diff(sweep.eigenvalues[:, flutter_mode])).max() < 1e-2
+    assert sweep.growth_rate[0, flutter_mode] < 0 < sweep.growth_rate[-1, flutter_mode]
+    data = sweep.to_xarray()
+    assert set(data.data_vars) == {"growth_rate", "frequency", "damping_ratio"}

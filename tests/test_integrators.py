@@ -1,0 +1,134 @@
+"""Compiled integrators: convergence order, agreement with SciPy's DOP853, blow-up statuses."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from aeroharvest import AeroelasticSystem, simulate
+from aeroharvest.integrators import RK4, RKF45, integrate
+from aeroharvest.integrators.driver import integrate_fixed_step
+from aeroharvest.integrators.kernels import rk_step
+
+
+def _problem(case, speed):
+    system = AeroelasticSystem(case)
+    return system.state_matrix(speed), system.cubic_vector(), system.initial_state()
+
+
+def _reference(matrix, cubic, y0, t_end):
+    run = integrate(matrix, cubic, 0, y0, t_end=t_end, method="dop853", rtol=1e-13, atol=1e-15)
+    assert run.success
+    return run.y[-1]
+
+
+def _fitted_order(errors, steps):
+    slope, _ = np.polyfit(np.log(steps), np.log(errors), 1)
+    return slope
+
+
+@pytest.mark.parametrize("tableau", [RK4, RKF45], ids=["rk4", "rkf45-propagated"])
+def test_fixed_step_convergence_order(tableau, seed_qs):
+    # Nonlinear case (delta = 10, harvester) above flutter; global error at t = 20.
+    matrix, cubic, y0 = _problem(seed_qs, 2.1)
+    exact = _reference(matrix, cubic, y0, 20.0)
+    steps = np.array([0.2, 0.1, 0.05, 0.025])
+    errors = []
+    for dt in steps:
+        run = integrate_fixed_step(matrix, cubic, 0, y0, t_end=20.0, dt=dt, tableau=tableau)
+        errors.append(np.max(np.abs((run.y[-1] - exact) / (np.abs(exact) + 1e-3))))
+    # RKF45 propagates its 4th-order solution (no local extrapolation): order 4 for both.
+    assert _fitted_order(np.array(errors), steps) == pytest.approx(4.0, abs=0.15)
+
+
+def test_rkf45_error_estimate_is_fifth_order_locally(seed_qs):
+    matrix, cubic, y0 = _problem(seed_qs, 2.1)
+    f0 = matrix @ y0 + cubic * y0[0] ** 3
+    norms = []
+    steps = np.array([0.4, 0.2, 0.1, 0.05])
+    for dt in steps:
+        out, err = np.empty_like(y0), np.empty_like(y0)
+        stages = np.empty((RKF45.stages, len(y0)))
+        rk_step(
+            matrix,
+            cubic,
+            0,
+            y0,
+            f0,
+            dt,
+            RKF45.matrix,
+            RKF45.weights,
+            RKF45.error_weights,
+            stages,
+            out,
+            err,
+        )
+        norms.append(np.max(np.abs(err)))
+    assert _fitted_order(np.array(norms), steps) == pytest.approx(5.0, abs=0.3)
+
+
+@pytest.mark.parametrize(
+    "fixture,speed", [("seed_qs", 2.1), ("seed_unsteady", 2.4), ("seed_qs", 1.5)]
+)
+def test_compiled_integrators_agree_with_dop853(fixture, speed, request):
+    case = request.getfixturevalue(fixture)
+    matrix, cubic, y0 = _problem(case, speed)
+    exact = _reference(matrix, cubic, y0, 100.0)
+    scale = np.abs(exact) + 1e-2 * np.max(np.abs(exact))
+    rk4 = integrate(matrix, cubic, 0, y0, t_end=100.0, method="rk4", dt=0.005)
+    rkf = integrate(matrix, cubic, 0, y0, t_end=100.0, method="rkf45", rtol=1e-12, atol=1e-14)
+    assert rk4.success and rkf.success
+    assert np.max(np.abs(rk4.y[-1] - exact) / scale) < 1e-8
+    assert np.max(np.abs(rkf.y[-1] - exact) / scale) < 1e-8
+
+
+def test_rkf45_tolerance_controls_the_error(seed_qs):
+    matrix, cubic, y0 = _problem(seed_qs, 2.1)
+    exact = _reference(matrix, cubic, y0, 50.0)
+    errors = []
+    for rtol in (1e-6, 1e-8, 1e-10):
+        run = integrate(
+            matrix, cubic, 0, y0, t_end=50.0, method="rkf45", rtol=rtol, atol=rtol * 1e-2
+        )
+        errors.append(np.max(np.abs(run.y[-1] - exact) / (np.abs(exact) + 1e-2)))
+    # The tolerance bounds the local error; the global error follows it as about tol^(4/5).
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[0] / errors[2] > 300
+    assert errors[2] < 1e-6
+
+
+def test_unbounded_linear_growth_stops_with_status_and_keeps_data(seed_qs):
+    linear = dataclasses.replace(
+        seed_qs, structure=dataclasses.replace(seed_qs.structure, delta=0.0)
+    )
+    for method in ("rk4", "rkf45", "dop853"):
+        run = simulate(
+            linear,
+            speed=3.5,
+            t_end=5000.0,
+            method=method,
+            dt=0.05 if method == "rk4" else None,
+            rtol=1e-8,
+            atol=1e-10,
+            displacement_bound=50.0,
+        )
+        assert run.status == "out-of-bounds", method
+        assert run.t[-1] < 5000.0
+        assert np.max(np.abs(run["h"][:-1])) <= 50.0 and len(run.t) > 10
+        assert "grows without limit" in run.message
+
+
+def test_non_finite_state_stops_with_status(seed_qs):
+    softening = dataclasses.replace(
+        seed_qs, structure=dataclasses.replace(seed_qs.structure, delta=-1e6)
+    )
+    run = simulate(softening, speed=0.5, t_end=100.0, dt=0.5, displacement_bound=np.inf)
+    assert run.status == "non-finite"
+    assert np.all(np.isfinite(run.y[:-1]))
+
+
+def test_rk4_needs_whole_steps(seed_qs):
+    from aeroharvest import ParameterError
+
+    with pytest.raises(ParameterError, match="whole number of steps"):
+        simulate(seed_qs, speed=1.0, t_end=1.0, dt=0.3)
