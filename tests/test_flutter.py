@@ -146,3 +146,65 @@ def test_eigenvalue_sweep_tracks_modes_continuously(seed_qs):
     assert sweep.growth_rate[0, flutter_mode] < 0 < sweep.growth_rate[-1, flutter_mode]
     data = sweep.to_xarray()
     assert set(data.data_vars) == {"growth_rate", "frequency", "damping_ratio"}
+
+
+# Linear flutter speeds and frequencies from an independent implementation written for this project
+# from model.md alone (own derivation of Eq. (2), diagonal Wagner realisation, v eliminated in the
+# frequency domain; two root finders agreeing to 1e-15). Not published values: a second code.
+_S = dict(beta=2.5940, x_alpha=0.25, r_alpha=0.5467, gamma=0.5090, zeta_h=0.0535, zeta_alpha=0.1102)
+_MU_SEED = 92.53 / (np.pi * 1.2754 * 0.76**2)
+INDEPENDENT_FLUTTER = [
+    (
+        "quasi-steady",
+        _MU_SEED,
+        -0.25,
+        {},
+        (8e-6, 1.5e9, 3.66e-9),
+        2.0435266208517,
+        0.62360208466683,
+    ),
+    (
+        "quasi-steady",
+        25.0,
+        -0.1,
+        {"zeta_h": 0.02, "zeta_alpha": 0.03},
+        (2e-5, 1e8, 3.66e-9),
+        1.7699018062211,
+        0.60369178832293,
+    ),
+    (
+        "unsteady",
+        60.0,
+        -0.3,
+        {"gamma": 0.8},
+        (1e-5, 3e8, 3.66e-9),
+        2.8258347957807,
+        0.63992233477187,
+    ),
+    ("unsteady", 40.0, -0.4, {}, None, 2.2726132093001, 0.61771001970485),
+]
+
+
+@pytest.mark.parametrize("model,mu,a,changes,harvester,speed,frequency", INDEPENDENT_FLUTTER)
+def test_flutter_against_an_independent_implementation(
+    model, mu, a, changes, harvester, speed, frequency
+):
+    from aeroharvest import (
+        Case,
+        QuasiSteadyAerodynamics,
+        Structure,
+        UnsteadyAerodynamics,
+    )
+
+    aero = (QuasiSteadyAerodynamics if model == "quasi-steady" else UnsteadyAerodynamics)(
+        mu=mu, a=a
+    )
+    h = (
+        None
+        if harvester is None
+        else Harvester(kappa=harvester[0], lam=harvester[1], eta=harvester[2])
+    )
+    case = Case(structure=Structure(**{**_S, **changes}), aero=aero, harvester=h)
+    result = flutter(case)
+    assert result.speed == pytest.approx(speed, rel=1e-11)
+    assert result.frequency == pytest.approx(frequency, rel=1e-11)

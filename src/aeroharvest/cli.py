@@ -175,3 +175,134 @@ def simulate(
         click.echo(f"wrote {out}")
     if result.status in ("non-finite",):
         sys.exit(1)
+
+
+@main.command()
+@case_options
+@click.option(
+    "--tol", "tolerance", type=float, default=1e-3, show_default=True, help="E of Eq. (5)."
+)
+@click.option(
+    "--absolute", is_flag=True, help="E is absolute (default: relative to the last peak)."
+)
+@click.option(
+    "--t-end", type=float, default=1000.0, show_default=True, help="Simulated time per run."
+)
+@click.option("--signal", default="h", show_default=True, help="State whose peaks are compared.")
+@click.option("--start", "start_speed", type=float, default=1.0, show_default=True)
+@click.option("--step", "speed_step", type=float, default=0.05, show_default=True)
+@click.option("--max-speed", type=float, default=10.0, show_default=True)
+@click.option("--speed-tol", type=float, default=1e-5, show_default=True)
+@click.option(
+    "--method", type=click.Choice(["rk4", "rkf45", "dop853"]), default="rk4", show_default=True
+)
+@click.option("--dt", type=float, default=0.02, show_default=True, help="RK4 step.")
+@click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+@user_errors
+def search(
+    case,
+    assignments,
+    no_harvester,
+    tolerance,
+    absolute,
+    t_end,
+    signal,
+    start_speed,
+    speed_step,
+    max_speed,
+    speed_tol,
+    method,
+    dt,
+    as_json,
+) -> None:
+    """The paper's nonlinear flutter speed (sequential search, Eq. 5), beside the Hopf speed."""
+    from tqdm import tqdm
+
+    from aeroharvest.analysis.search import SearchSettings, nonlinear_flutter_search
+
+    settings = SearchSettings(
+        tolerance=tolerance,
+        relative=not absolute,
+        t_end=t_end,
+        signal=signal,
+        start_speed=start_speed,
+        speed_step=speed_step,
+        max_speed=max_speed,
+        speed_tol=speed_tol,
+        method=method,
+        dt=dt,
+    )
+    resolved = resolve_case(case, assignments, no_harvester)
+    with tqdm(desc="search", unit="run", disable=None, leave=False) as bar:
+
+        def progress(evaluation):
+            bar.set_postfix(speed=f"{evaluation.speed:.6f}")
+            bar.update()
+
+        result = nonlinear_flutter_search(resolved, settings, progress=progress)
+    if as_json:
+        _echo_json(result.to_dict())
+        return
+    click.echo(f"nonlinear flutter speed: {result.speed}  (paper's criterion, Eq. 5)")
+    click.echo(f"Hopf (linear) speed:     {result.hopf_speed}")
+    if result.difference is not None:
+        click.echo(f"difference:              {result.difference:+.6g}")
+    click.echo(
+        f"settings: E = {tolerance:g} ({'absolute' if absolute else 'relative'}), "
+        f"t_end = {t_end:g}, signal = {signal}, start = {start_speed:g}, "
+        f"step = {speed_step:g}, method = {method}" + (f", dt = {dt:g}" if method == "rk4" else "")
+    )
+    click.echo(f"status: {result.status}: {result.message}")
+
+
+@main.command()
+@case_options
+@click.option("--speed", type=float, required=True, help="Speed U/(omega_h b).")
+@click.option(
+    "--method", type=click.Choice(["rk4", "rkf45", "dop853"]), default="rkf45", show_default=True
+)
+@click.option("--dt", type=float, default=None, help="RK4 step (default 0.01).")
+@click.option("--rtol", type=float, default=1e-10, show_default=True)
+@click.option("--atol", type=float, default=1e-12, show_default=True)
+@click.option(
+    "--max-time",
+    type=float,
+    default=50_000.0,
+    show_default=True,
+    help="Longest time to wait for the cycle to settle.",
+)
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Write the closed cycle to FILE.nc.",
+)
+@click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+@user_errors
+def lco(
+    case, assignments, no_harvester, speed, method, dt, rtol, atol, max_time, out, as_json
+) -> None:
+    """Limit cycle at one speed: period, amplitudes, mean powers per cycle, energy balance."""
+    from aeroharvest.analysis.limit_cycle import CycleSettings, limit_cycle
+    from aeroharvest.storage import write_dataset
+
+    settings = CycleSettings(method=method, dt=dt, rtol=rtol, atol=atol, max_time=max_time)
+    result = limit_cycle(
+        resolve_case(case, assignments, no_harvester), speed=speed, settings=settings
+    )
+    if out is not None:
+        write_dataset(result.to_xarray(), out)
+    if as_json:
+        _echo_json(result.to_dict())
+        return
+    click.echo(f"status: {result.status}: {result.message}")
+    if result.status == "limit-cycle":
+        click.echo(f"period:    {result.period:.10g}")
+        for label, value in result.amplitude.items():
+            click.echo(f"amplitude {label:10s} {value:.10g}")
+        for label, value in result.power.items():
+            click.echo(f"mean {label:10s}      {value:.10g}")
+        click.echo(
+            f"energy residual: {result.energy_residual:.2e}   "
+            f"return residual: {result.return_residual:.2e}"
+        )

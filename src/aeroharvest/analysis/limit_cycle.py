@@ -1,0 +1,453 @@
+"""Limit cycles: settle, close the orbit by shooting, and take the mean powers of Eq. (4) over it.
+
+Steps (each reported in the result):
+
+1. *Settle*: integrate in chunks with the chosen method until the peaks of the signal (``h``)
+   change by less than ``settle_rtol`` per cycle over ``settle_cycles`` cycles.
+2. *Close the orbit*: from the state at the last peak, Newton's method on
+   ``y(T; y0) - y0 = 0`` with the phase condition ``signal'(y0) = 0`` (shooting). This removes what
+   is left of the transient; its Jacobian gives the Floquet multipliers (stability of the cycle).
+3. *Means over the exact period*: one period is integrated from the closed orbit and every mean
+   is a 4-point Gauss-Legendre quadrature per step on the cubic Hermite interpolant (error about
+   ``(omega h)^4 / 720``, far below the quoted digits).
+
+The energy balance of the cycle is checked: the mean power of the aerodynamic loads on the section,
+``<-L_h h' + M_alpha alpha'>``, equals ``P_h + P_alpha + P_e`` (the stored energy returns to itself
+over a period). A linear case (``delta = 0``) has a limit cycle only exactly at its Hopf speed:
+elsewhere it decays or grows at the rate of its critical eigenvalue, and that is the answer.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from aeroharvest.analysis.peaks import (
+    hermite_quadrature_points,
+    interpolate_state,
+    peaks,
+    troughs,
+)
+from aeroharvest.analysis.simulate import state_bounds
+from aeroharvest.analysis.stability import eigenvalues
+from aeroharvest.integrators import integrate
+from aeroharvest.integrators.kernels import SUCCESS
+from aeroharvest.model import AeroelasticSystem, Case
+from aeroharvest.validation import ParameterError, check_choice, check_range
+
+STATUSES = ("limit-cycle", "decaying", "unbounded", "not-settled")
+
+
+@dataclass(frozen=True, kw_only=True)
+class CycleSettings:
+    """Settings of :func:`limit_cycle`.
+
+    Parameters
+    ----------
+    method, dt, rtol, atol
+        Integrator (``"rkf45"``, ``"rk4"`` with step ``dt``, or ``"dop853"``) and its tolerances.
+    signal
+        State whose peaks decide settling and define the Poincare section.
+    settle_rtol, settle_cycles
+        Settled when the last ``settle_cycles`` peak-to-peak changes are below ``settle_rtol``
+        relative to the peak.
+    shoot_from
+        Try closing the orbit by shooting once the per-cycle change is below this.
+    chunk, max_time
+        Integration chunk and the longest time to wait for settling.
+    decay_floor
+        A signal amplitude below this, with a stable origin, is taken as decaying.
+    shooting, shooting_tol
+        Close the orbit by Newton's method, to this residual (relative to each state's amplitude).
+    steps_per_cycle
+        Adaptive methods: at least this many steps per period on the closed cycle, so that the
+        Hermite quadrature between steps stays far below the quoted digits.
+    """
+
+    method: str = "rkf45"
+    dt: float | None = None
+    rtol: float = 1e-10
+    atol: float = 1e-12
+    signal: str = "h"
+    settle_rtol: float = 1e-6
+    settle_cycles: int = 5
+    shoot_from: float = 1e-3
+    chunk: float = 500.0
+    max_time: float = 50_000.0
+    decay_floor: float = 1e-6
+    shooting: bool = True
+    shooting_tol: float = 1e-10
+    steps_per_cycle: int = 512
+    displacement_bound: float = 1e3
+
+    def __post_init__(self) -> None:
+        check_choice("lco.method", self.method, ("rk4", "rkf45", "dop853"))
+        if self.method == "rk4":
+            if self.dt is None:
+                object.__setattr__(self, "dt", 0.01)
+            check_range("lco.dt", self.dt, above=0.0)
+        check_range("lco.rtol", self.rtol, above=0.0)
+        check_range("lco.atol", self.atol, above=0.0)
+        check_range("lco.settle_rtol", self.settle_rtol, above=0.0, below=1.0)
+        check_range("lco.settle_cycles", self.settle_cycles, at_least=2)
+        check_range("lco.shoot_from", self.shoot_from, above=0.0, below=1.0)
+        check_range("lco.chunk", self.chunk, above=0.0)
+        check_range("lco.max_time", self.max_time, at_least=self.chunk)
+        check_range("lco.decay_floor", self.decay_floor, above=0.0)
+        check_range("lco.shooting_tol", self.shooting_tol, above=0.0)
+        check_range("lco.steps_per_cycle", self.steps_per_cycle, at_least=16)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class LimitCycle:
+    """Result of :func:`limit_cycle`.
+
+    ``status`` is one of ``"limit-cycle"``, ``"decaying"``, ``"unbounded"``, ``"not-settled"``.
+    For a limit cycle: ``period`` (in ``tau``), ``amplitude`` (half the peak-to-peak of every state
+    over a cycle), ``power`` (means over whole periods of ``P_h = zeta_h h'^2``,
+    ``P_alpha = zeta_alpha alpha'^2``, ``P_e = v^2/lambda``), ``aerodynamic_power`` (mean power of
+    the aerodynamic loads), ``energy_residual`` (``(aero - sum(power)) / aero``),
+    ``return_residual`` (``max |y(T) - y(0)|`` over the amplitudes: the Poincare return) and the
+    ``floquet_multipliers``. ``growth_rate`` is the largest real part of the eigenvalues of
+    ``A(U)``; for decaying and unbounded motions ``measured_rate`` is fitted to the peaks.
+    """
+
+    case: Case
+    speed: float
+    status: str
+    message: str
+    growth_rate: float
+    settings: CycleSettings
+    period: float | None = None
+    amplitude: dict[str, float] = field(default_factory=dict)
+    power: dict[str, float] = field(default_factory=dict)
+    aerodynamic_power: float | None = None
+    energy_residual: float | None = None
+    return_residual: float | None = None
+    floquet_multipliers: np.ndarray | None = None
+    measured_rate: float | None = None
+    settled_time: float | None = None
+    cycle_t: np.ndarray | None = None
+    cycle_y: np.ndarray | None = None
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        """State labels."""
+        return self.case.state_labels
+
+    def to_dict(self) -> dict:
+        """Plain-data form (the CLI's JSON)."""
+        multipliers = None
+        if self.floquet_multipliers is not None:
+            multipliers = [[float(m.real), float(m.imag)] for m in self.floquet_multipliers]
+        return {
+            "status": self.status,
+            "message": self.message,
+            "speed": self.speed,
+            "period": self.period,
+            "amplitude": self.amplitude,
+            "power": self.power,
+            "aerodynamic_power": self.aerodynamic_power,
+            "energy_residual": self.energy_residual,
+            "return_residual": self.return_residual,
+            "floquet_multipliers": multipliers,
+            "growth_rate": self.growth_rate,
+            "measured_rate": self.measured_rate,
+            "settled_time": self.settled_time,
+            "settings": asdict(self.settings),
+            "case": self.case.to_dict(),
+        }
+
+    def to_xarray(self):
+        """The closed cycle as an ``xarray.Dataset`` over ``time`` (empty without a cycle)."""
+        import xarray as xr
+
+        data = {}
+        coords = {}
+        if self.cycle_t is not None:
+            coords["time"] = self.cycle_t
+            data = {lab: ("time", self.cycle_y[:, i]) for i, lab in enumerate(self.labels)}
+        scalars = {k: v for k, v in self.to_dict().items() if k not in ("case", "settings")}
+        return xr.Dataset(
+            data,
+            coords=coords,
+            attrs={
+                "analysis": "limit-cycle",
+                "result": json.dumps(scalars),
+                "case": json.dumps(self.case.to_dict()),
+            },
+        )
+
+
+class _Problem:
+    """The ODE of a case at one speed, with the integrator settings bound."""
+
+    def __init__(self, case: Case, speed: float, settings: CycleSettings):
+        self.system = AeroelasticSystem(case)
+        self.matrix = self.system.state_matrix(speed)
+        self.cubic = self.system.cubic_vector()
+        self.settings = settings
+        self.bounds = state_bounds(case, settings.displacement_bound)
+
+    def rhs(self, y: np.ndarray) -> np.ndarray:
+        return y @ self.matrix.T + np.multiply.outer(y[..., 0] ** 3, self.cubic)
+
+    def run(self, y0: np.ndarray, t_end: float, *, exact_end: bool = False):
+        s = self.settings
+        dt = s.dt
+        max_step = None
+        if s.method == "rk4":
+            steps = max(1, int(round(t_end / dt)))
+            if exact_end:
+                dt = t_end / steps
+            else:
+                t_end = steps * dt
+        elif exact_end:  # a cycle: fine enough for the quadrature between steps
+            max_step = t_end / s.steps_per_cycle
+        return integrate(
+            self.matrix,
+            self.cubic,
+            0,
+            y0,
+            t_end=t_end,
+            method=s.method,
+            dt=dt,
+            rtol=s.rtol,
+            atol=s.atol,
+            bound=self.bounds,
+            max_step=max_step,
+        )
+
+
+def _log_rate(times: np.ndarray, values: np.ndarray) -> float | None:
+    keep = np.abs(values) > 0
+    if keep.sum() < 3:
+        return None
+    slope, _ = np.polyfit(times[keep], np.log(np.abs(values[keep])), 1)
+    return float(slope)
+
+
+def _shoot(
+    problem: _Problem, y0: np.ndarray, period: float, index: int, scale: np.ndarray, tol: float
+):
+    """Newton on ``(y0, T)``: ``(y(T) - y0)/scale = 0`` and ``f(y0)[index] = 0``."""
+    n = len(y0)
+    y0, period = y0.copy(), float(period)
+    residual_norm = np.inf
+    monodromy = None
+    for _ in range(12):
+        end = problem.run(y0, period, exact_end=True)
+        if end.status != SUCCESS:
+            return None
+        y_end = end.y[-1]
+        f_end = end.derivative[-1]
+        f0 = problem.rhs(y0)
+        residual = np.concatenate([(y_end - y0) / scale, [f0[index] / scale[index]]])
+        residual_norm = np.max(np.abs(residual))
+        jac = np.zeros((n + 1, n + 1))
+        monodromy = np.empty((n, n))
+        for j in range(n):
+            step = 1e-6 * scale[j]
+            bumped = y0.copy()
+            bumped[j] += step
+            run_j = problem.run(bumped, period, exact_end=True)
+            if run_j.status != SUCCESS:
+                return None
+            monodromy[:, j] = (run_j.y[-1] - y_end) / step
+        jac[:n, :n] = (monodromy - np.eye(n)) * (scale[None, :] / scale[:, None])
+        jac[:n, n] = f_end / scale
+        row = problem.matrix[index].copy()
+        row[0] += 3.0 * problem.cubic[index] * y0[0] ** 2
+        jac[n, :n] = row * scale / scale[index]
+        if residual_norm < tol:
+            break
+        try:
+            delta = np.linalg.solve(jac, -residual)
+        except np.linalg.LinAlgError:
+            return None
+        y0 = y0 + delta[:n] * scale
+        period = period + delta[n]
+        if not np.all(np.isfinite(y0)) or period <= 0:
+            return None
+    if residual_norm >= max(tol, 1e-6):
+        return None
+    multipliers = np.linalg.eigvals(monodromy)
+    return y0, period, multipliers[np.argsort(-np.abs(multipliers))]
+
+
+def _cycle_result(
+    case, speed, settings, problem, y0, period, growth, multipliers, settled_time, how: str
+) -> LimitCycle:
+    cycle = problem.run(y0, period, exact_end=True)
+    t, y, dy = cycle.t, cycle.y, cycle.derivative
+    labels = case.state_labels
+    amplitude = {}
+    for i, label in enumerate(labels):
+        highs = np.concatenate([y[:, i], peaks(t, y[:, i], dy[:, i]).values])
+        lows = np.concatenate([y[:, i], troughs(t, y[:, i], dy[:, i]).values])
+        amplitude[label] = float(0.5 * (highs.max() - lows.min()))
+    weights, states = hermite_quadrature_points(t, y, dy)
+    structure = case.structure
+    power = {
+        "P_h": float(structure.zeta_h * weights @ states[:, 2] ** 2 / period),
+        "P_alpha": float(structure.zeta_alpha * weights @ states[:, 3] ** 2 / period),
+    }
+    if case.harvester is not None:
+        power["P_e"] = float(weights @ states[:, -1] ** 2 / case.harvester.lam / period)
+    # Power of the aerodynamic loads on the section, F . q'.
+    loads = case.aero.loads(speed)
+    rates = problem.rhs(states)
+    q, q_dot, q_ddot = states[:, 0:2], states[:, 2:4], rates[:, 2:4]
+    lag = states[:, 4 : 4 + loads.internal_state_count]
+    force = (
+        -q_ddot @ loads.mass.T
+        - q_dot @ loads.damping.T
+        - q @ loads.stiffness.T
+        + lag @ loads.output.T
+    )
+    aero_power = float(weights @ np.sum(force * q_dot, axis=1) / period)
+    dissipated = sum(power.values())
+    scale = np.array([max(amplitude[label], 1e-300) for label in labels])
+    return_residual = float(np.max(np.abs(y[-1] - y[0]) / scale))
+    stable = ""
+    if multipliers is not None:
+        others = multipliers[np.argsort(np.abs(np.abs(multipliers) - 1.0))][1:]
+        stable = (
+            " (stable: Floquet multipliers inside the unit circle)"
+            if np.all(np.abs(others) < 1.0)
+            else " (unstable cycle)"
+        )
+    return LimitCycle(
+        case=case,
+        speed=speed,
+        status="limit-cycle",
+        growth_rate=growth,
+        settings=settings,
+        message=f"limit cycle, {how}{stable}",
+        period=float(period),
+        amplitude=amplitude,
+        power=power,
+        aerodynamic_power=aero_power,
+        energy_residual=float((aero_power - dissipated) / aero_power) if aero_power else None,
+        return_residual=return_residual,
+        floquet_multipliers=multipliers,
+        settled_time=settled_time,
+        cycle_t=t,
+        cycle_y=y,
+    )
+
+
+def limit_cycle(case: Case, *, speed: float, settings: CycleSettings | None = None) -> LimitCycle:
+    """Find the limit cycle of ``case`` at ``speed`` from its initial conditions.
+
+    Returns a :class:`LimitCycle` whose ``status`` says whether a cycle was found; decaying and
+    unbounded motions are results, not exceptions (see the module docstring for the method).
+    """
+    settings = settings or CycleSettings()
+    speed = check_range("speed", speed, at_least=0.0)
+    labels = case.state_labels
+    if settings.signal not in labels:
+        raise ParameterError(
+            f"lco.signal = {settings.signal!r} is not a state: choose one of {', '.join(labels)}"
+        )
+    index = labels.index(settings.signal)
+    values = eigenvalues(case, speed)
+    growth = float(values.real.max())
+    oscillatory = values[np.abs(values.imag) > 1e-9]
+    period_guess = (
+        2 * np.pi / abs(oscillatory[np.argmax(oscillatory.real)].imag)
+        if len(oscillatory)
+        else np.inf
+    )
+    base = {"case": case, "speed": speed, "growth_rate": growth, "settings": settings}
+
+    if case.structure.delta == 0.0 and abs(growth) * period_guess > settings.settle_rtol:
+        if growth < 0:
+            return LimitCycle(
+                **base,
+                status="decaying",
+                measured_rate=growth,
+                message=f"no limit cycle: the linear section decays at rate "
+                f"{growth:.6g} (below its flutter speed)",
+            )
+        return LimitCycle(
+            **base,
+            status="unbounded",
+            measured_rate=growth,
+            message=f"no limit cycle: the linear section grows without bound at "
+            f"rate {growth:.6g} (above its flutter speed)",
+        )
+
+    problem = _Problem(case, speed, settings)
+    y = problem.system.initial_state()
+    peak_t: list[np.ndarray] = []
+    peak_v: list[np.ndarray] = []
+    elapsed = 0.0
+    last_change = np.inf
+    while elapsed < settings.max_time:
+        run = problem.run(y, settings.chunk)
+        found = peaks(run.t, run.y[:, index], run.derivative[:, index])
+        peak_t.append(found.times + elapsed)
+        peak_v.append(found.values)
+        times, heights = np.concatenate(peak_t), np.concatenate(peak_v)
+        if run.status != SUCCESS:
+            rate = _log_rate(times[-10:], heights[-10:])
+            return LimitCycle(
+                **base,
+                status="unbounded",
+                measured_rate=rate,
+                message=f"no limit cycle: {run.message} at t = "
+                f"{elapsed + run.t[-1]:.6g}; peaks grew at rate "
+                f"{rate if rate is not None else float('nan'):.6g}",
+            )
+        elapsed += run.t[-1]
+        y = run.y[-1]
+        swing = np.max(np.abs(run.y[:, index]))
+        if swing < settings.decay_floor and growth < 0:
+            rate = _log_rate(times[-10:], heights[-10:])
+            return LimitCycle(
+                **base,
+                status="decaying",
+                measured_rate=rate,
+                message=f"no limit cycle: the motion decays (amplitude of "
+                f"{settings.signal} below {settings.decay_floor:g} by t = "
+                f"{elapsed:.6g}, rate {rate if rate else growth:.6g})",
+            )
+        if len(heights) < settings.settle_cycles + 1:
+            continue
+        recent = heights[-(settings.settle_cycles + 1) :]
+        last_change = float(np.max(np.abs(np.diff(recent))) / abs(recent[-1]))
+        settled = last_change < settings.settle_rtol
+        if not (settled or (settings.shooting and last_change < settings.shoot_from)):
+            continue
+        y_peak = (
+            interpolate_state(run.t, run.y, run.derivative, found.times[-1]) if len(found) else y
+        )
+        period = float(np.mean(np.diff(times[-(settings.settle_cycles + 1) :])))
+        closed = None
+        if settings.shooting:
+            scale = np.max(np.abs(run.y[-int(len(run.t) // 4) :]), axis=0) + 1e-12
+            closed = _shoot(problem, y_peak, period, index, scale, settings.shooting_tol)
+        if closed is not None:
+            y0, period, multipliers = closed
+            how = (
+                f"settled to {last_change:.1e} per cycle by t = {elapsed:.6g}, "
+                f"orbit closed by shooting"
+            )
+            return _cycle_result(
+                case, speed, settings, problem, y0, period, growth, multipliers, elapsed, how
+            )
+        if settled:
+            how = f"settled to {last_change:.1e} per cycle by t = {elapsed:.6g}"
+            return _cycle_result(
+                case, speed, settings, problem, y_peak, period, growth, None, elapsed, how
+            )
+    return LimitCycle(
+        **base,
+        status="not-settled",
+        message=f"the peaks of {settings.signal} still change by {last_change:.3g} "
+        f"per cycle after t = {elapsed:.6g} (growth rate of the linearised "
+        f"system {growth:.3g}); raise lco.max_time or loosen settle_rtol",
+    )

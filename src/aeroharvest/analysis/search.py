@@ -1,0 +1,235 @@
+"""The paper's nonlinear flutter speed: a sequential search on the peaks (Sec. 3, Eq. (5)).
+
+From the case's initial conditions, simulate to ``t_end`` at increasing speeds until the last two
+peaks ``p_{n-1}, p_n`` of the signal are equal, ``f = |D| - E <= 0`` with ``D = p_n - p_{n-1}``,
+then bisect the bracket. ``E`` is absolute or relative to the last peak.
+
+What it finds. ``delta h^3`` leaves the linearisation, and so the Hopf (linear flutter) point, where
+it is. The criterion fires where, after a finite time and from a finite amplitude, the peaks have
+stopped changing by more than ``E``: it depends on ``E``, ``t_end``, the signal and the initial
+amplitude, and so does the paper's "nonlinear flutter speed". The result carries the Hopf speed and
+the difference.
+
+One safeguard the paper does not state: for a linear section ``f <= 0`` holds only in a window
+around the Hopf speed (decaying peaks below, growing above) that a coarse step can jump over; when
+``D`` changes sign between two speeds without ``f <= 0``, the search bisects on the sign of ``D``
+to find the window. As ``E -> 0`` and ``t_end -> infinity`` the linear search so converges to the
+Hopf speed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from aeroharvest.analysis.peaks import peaks
+from aeroharvest.analysis.simulate import simulate
+from aeroharvest.analysis.stability import linear_flutter
+from aeroharvest.model import Case
+from aeroharvest.validation import ParameterError, check_choice, check_range
+
+
+@dataclass(frozen=True, kw_only=True)
+class SearchSettings:
+    """Every setting the paper leaves open, with its default.
+
+    Parameters
+    ----------
+    tolerance
+        ``E`` of Eq. (5).
+    relative
+        ``E`` relative to the last peak (default) or absolute.
+    t_end
+        Simulated time of each run (``omega_h t``).
+    signal
+        State whose peaks are compared.
+    start_speed, speed_step, max_speed
+        The sequential search: first speed, increment, last speed.
+    speed_tol
+        Width of the final bisection bracket.
+    method, dt, rtol, atol
+        Integrator: ``"rk4"`` with step ``dt`` (the paper's Fig. 2a), ``"rkf45"`` or ``"dop853"``.
+    """
+
+    tolerance: float = 1e-3
+    relative: bool = True
+    t_end: float = 1000.0
+    signal: str = "h"
+    start_speed: float = 1.0
+    speed_step: float = 0.05
+    max_speed: float = 10.0
+    speed_tol: float = 1e-5
+    method: str = "rk4"
+    dt: float = 0.02
+    rtol: float = 1e-9
+    atol: float = 1e-12
+
+    def __post_init__(self) -> None:
+        check_range("search.tolerance", self.tolerance, above=0.0)
+        check_range("search.t_end", self.t_end, above=0.0)
+        check_range("search.start_speed", self.start_speed, above=0.0)
+        check_range("search.speed_step", self.speed_step, above=0.0)
+        check_range("search.max_speed", self.max_speed, above=self.start_speed)
+        check_range("search.speed_tol", self.speed_tol, above=0.0)
+        check_choice("search.method", self.method, ("rk4", "rkf45", "dop853"))
+        check_range("search.dt", self.dt, above=0.0)
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One run of the search: speed, ``f = |D| - E``, ``D``, the last peak, the run's status."""
+
+    speed: float
+    objective: float
+    difference: float
+    last_peak: float
+    status: str
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class NonlinearFlutter:
+    """Result of :func:`nonlinear_flutter_search`.
+
+    ``speed`` is the paper's nonlinear flutter speed (first speed where ``f <= 0``, to
+    ``speed_tol``), ``hopf_speed`` the linear flutter speed of the same case, ``difference`` their
+    difference; ``evaluations`` every run made.
+    """
+
+    case: Case
+    speed: float | None
+    hopf_speed: float | None
+    status: str
+    message: str
+    settings: SearchSettings
+    evaluations: tuple[Evaluation, ...] = field(default_factory=tuple)
+
+    @property
+    def difference(self) -> float | None:
+        """``speed - hopf_speed``."""
+        if self.speed is None or self.hopf_speed is None:
+            return None
+        return self.speed - self.hopf_speed
+
+    def to_dict(self) -> dict:
+        """Plain-data form (the CLI's JSON)."""
+        return {
+            "nonlinear_flutter_speed": self.speed,
+            "hopf_speed": self.hopf_speed,
+            "difference": self.difference,
+            "status": self.status,
+            "message": self.message,
+            "settings": asdict(self.settings),
+            "evaluations": [asdict(e) for e in self.evaluations],
+            "case": self.case.to_dict(),
+        }
+
+
+def peak_objective(case: Case, speed: float, settings: SearchSettings) -> Evaluation:
+    """Eq. (5) at one speed: simulate, take the last two peaks of the signal."""
+    run = simulate(
+        case,
+        speed=speed,
+        t_end=settings.t_end,
+        method=settings.method,
+        dt=settings.dt if settings.method == "rk4" else None,
+        rtol=settings.rtol,
+        atol=settings.atol,
+    )
+    if not run.success:
+        return Evaluation(speed, np.inf, np.inf, np.nan, run.status)
+    found = peaks(run.t, run[settings.signal], run.derivative[:, run.labels.index(settings.signal)])
+    if len(found) < 2:
+        return Evaluation(speed, np.inf, np.nan, np.nan, "fewer than two peaks")
+    last, before = found.values[-1], found.values[-2]
+    difference = float(last - before)
+    allowed = settings.tolerance * (abs(last) if settings.relative else 1.0)
+    return Evaluation(speed, abs(difference) - allowed, difference, float(last), run.status)
+
+
+def nonlinear_flutter_search(
+    case: Case, settings: SearchSettings | None = None, progress=None
+) -> NonlinearFlutter:
+    """The paper's sequential search for the nonlinear flutter speed (see the module docstring).
+
+    ``progress``, if given, is called with each :class:`Evaluation`.
+    """
+    settings = settings or SearchSettings()
+    if settings.signal not in case.state_labels:
+        raise ParameterError(
+            f"search.signal = {settings.signal!r} is not a state: choose one of "
+            f"{', '.join(case.state_labels)}"
+        )
+    hopf = linear_flutter(case).speed
+    evaluations: list[Evaluation] = []
+
+    def evaluate(u: float) -> Evaluation:
+        e = peak_objective(case, u, settings)
+        evaluations.append(e)
+        if progress is not None:
+            progress(e)
+        return e
+
+    def done(speed, status, message):
+        return NonlinearFlutter(
+            case=case,
+            speed=speed,
+            hopf_speed=hopf,
+            status=status,
+            message=message,
+            settings=settings,
+            evaluations=tuple(evaluations),
+        )
+
+    first = evaluate(settings.start_speed)
+    if first.objective <= 0:
+        return done(
+            None,
+            "fired-at-start",
+            f"the criterion already holds at the start speed {settings.start_speed:g}; "
+            "lower search.start_speed or search.tolerance, or raise search.t_end",
+        )
+    low = first
+    high = None
+    count = int(np.floor((settings.max_speed - settings.start_speed) / settings.speed_step))
+    for k in range(1, count + 1):
+        e = evaluate(settings.start_speed + k * settings.speed_step)
+        if e.objective <= 0:
+            high = e
+            break
+        if low.difference < 0 < e.difference:
+            # Jumped over the window of a growing/decaying motion: bisect on the sign of D.
+            # The window's width scales with E, so this bisection goes on below speed_tol.
+            lo, hi = low, e
+            while hi.speed - lo.speed > 1e-13 * hi.speed:
+                mid = evaluate(0.5 * (lo.speed + hi.speed))
+                if mid.objective <= 0:
+                    high = mid
+                    break
+                if mid.difference < 0:
+                    lo = mid
+                else:
+                    hi = mid
+            low = lo
+            if high is None:
+                high = hi if hi.objective <= 0 else None
+            if high is not None:
+                break
+        low = e
+    if high is None:
+        return done(
+            None,
+            "not-found",
+            f"the criterion never held up to search.max_speed = {settings.max_speed:g}",
+        )
+    while high.speed - low.speed > settings.speed_tol:
+        mid = evaluate(0.5 * (low.speed + high.speed))
+        if mid.objective <= 0:
+            high = mid
+        else:
+            low = mid
+    return done(
+        high.speed,
+        "found",
+        f"|D| <= E first at {high.speed:.8g} (bracket width {high.speed - low.speed:.1e})",
+    )

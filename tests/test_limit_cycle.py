@@ -1,0 +1,163 @@
+"""Limit cycles: return map, energy balance, convergence, statuses, an independent check."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from aeroharvest.analysis.limit_cycle import CycleSettings, limit_cycle
+from aeroharvest.analysis.stability import linear_flutter
+
+from .conftest import without_harvester
+
+# Computed by an independent implementation written for this project from model.md only
+# (diagonal Wagner realisation, SciPy DOP853 at rtol 1e-11 to t ~ 5000, no shooting), kept in the
+# issue notes: period, amplitudes of h, alpha, v, and the mean powers.
+INDEPENDENT = {
+    ("seed_qs", True, 2.1): dict(
+        period=9.72894198,
+        h=0.1091129903,
+        alpha=0.0808245536,
+        v=111.2797424,
+        P_h=1.3187039e-4,
+        P_alpha=1.5107952e-4,
+        P_e=1.2930393e-5,
+    ),
+    ("seed_qs", False, 2.1): dict(
+        period=9.53696495,
+        h=0.1350478121,
+        alpha=0.1002010767,
+        P_h=2.0951429e-4,
+        P_alpha=2.4228472e-4,
+    ),
+    ("seed_unsteady", True, 2.4): dict(
+        period=9.78932206,
+        h=0.1056542239,
+        alpha=0.0897573851,
+        v=107.4754356,
+        P_h=1.2215712e-4,
+        P_alpha=1.8412384e-4,
+        P_e=1.2061546e-5,
+    ),
+}
+
+
+def _case(request, fixture, harvester):
+    case = request.getfixturevalue(fixture)
+    if fixture == "seed_unsteady":
+        case = dataclasses.replace(case, initial=dataclasses.replace(case.initial, x1=0.0, x2=0.0))
+    return case if harvester else without_harvester(case)
+
+
+@pytest.mark.parametrize("key", list(INDEPENDENT))
+def test_limit_cycle_against_an_independent_implementation(key, request):
+    fixture, harvester, speed = key
+    result = limit_cycle(_case(request, fixture, harvester), speed=speed)
+    assert result.status == "limit-cycle"
+    expected = INDEPENDENT[key]
+    assert result.period == pytest.approx(expected["period"], rel=1e-7)
+    for label in ("h", "alpha", "v"):
+        if label in expected:
+            assert result.amplitude[label] == pytest.approx(expected[label], rel=1e-6)
+    for name in ("P_h", "P_alpha", "P_e"):
+        if name in expected:
+            assert result.power[name] == pytest.approx(expected[name], rel=1e-6)
+    if not harvester:
+        assert "P_e" not in result.power
+
+
+def test_cycle_returns_to_itself_and_balances_energy(seed_qs):
+    result = limit_cycle(seed_qs, speed=2.1)
+    assert result.return_residual < 1e-9
+    # aerodynamic work per cycle = dissipated (structural damping + load resistance)
+    assert abs(result.energy_residual) < 1e-7
+    assert all(value > 0 for value in result.power.values())
+    # the cycle is stable: one multiplier 1 (along the orbit), the rest inside the unit circle
+    moduli = np.sort(np.abs(result.floquet_multipliers))[::-1]
+    assert moduli[0] == pytest.approx(1.0, abs=1e-4)
+    assert np.all(moduli[1:] < 1.0)
+    # a Poincare section independent of shooting: integrate the stored cycle for 3 more periods
+    from aeroharvest import simulate
+
+    y0 = result.cycle_y[0]
+    later = simulate(
+        seed_qs,
+        speed=2.1,
+        t_end=3 * result.period,
+        method="dop853",
+        rtol=1e-12,
+        atol=1e-14,
+        initial_state=y0,
+    )
+    scale = np.array([result.amplitude[label] for label in result.labels])
+    assert np.max(np.abs(later.y[-1] - y0) / scale) < 1e-7
+
+
+@pytest.mark.parametrize(
+    "method,values", [("rk4", (0.1, 0.05, 0.025)), ("rkf45", (1e-6, 1e-8, 1e-10))]
+)
+def test_amplitudes_and_powers_converge_and_agree_with_dop853(seed_qs, method, values):
+    reference = limit_cycle(
+        seed_qs, speed=2.1, settings=CycleSettings(method="dop853", rtol=1e-12, atol=1e-14)
+    )
+    errors = []
+    for value in values:
+        # steps_per_cycle = 64 lets the tolerance, not the step limit, set the adaptive error
+        option = (
+            {"dt": value}
+            if method == "rk4"
+            else {"rtol": value, "atol": value * 1e-2, "steps_per_cycle": 64}
+        )
+        result = limit_cycle(seed_qs, speed=2.1, settings=CycleSettings(method=method, **option))
+        assert result.status == "limit-cycle"
+        errors.append(
+            max(
+                abs(result.amplitude["h"] / reference.amplitude["h"] - 1),
+                abs(result.power["P_e"] / reference.power["P_e"] - 1),
+                abs(result.power["P_alpha"] / reference.power["P_alpha"] - 1),
+            )
+        )
+    assert errors[0] > errors[1] > errors[2]
+    # finest: RK4 at dt = 0.025, RKF45 at rtol = 1e-10 (its global error is ~100 rtol)
+    assert errors[2] < (1e-8 if method == "rk4" else 1e-7)
+    if method == "rk4":  # halving dt: the error falls at least 16-fold (order >= 4)
+        assert errors[0] / errors[1] > 0.7 * 16
+        assert errors[1] / errors[2] > 0.7 * 16
+
+
+def test_linear_section_decays_below_and_grows_above_flutter(seed_qs):
+    linear = dataclasses.replace(
+        seed_qs, structure=dataclasses.replace(seed_qs.structure, delta=0.0)
+    )
+    hopf = linear_flutter(linear).speed
+    below = limit_cycle(linear, speed=0.95 * hopf)
+    above = limit_cycle(linear, speed=1.05 * hopf)
+    assert below.status == "decaying" and below.growth_rate < 0
+    assert above.status == "unbounded" and above.growth_rate > 0
+    assert "no limit cycle" in below.message and "without bound" in above.message
+
+
+def test_nonlinear_section_below_flutter_decays_with_the_linear_rate(seed_qs):
+    hopf = linear_flutter(seed_qs).speed
+    result = limit_cycle(seed_qs, speed=0.9 * hopf, settings=CycleSettings(decay_floor=1e-5))
+    assert result.status == "decaying"
+    assert result.measured_rate == pytest.approx(result.growth_rate, rel=1e-2)
+
+
+def test_softening_above_flutter_is_unbounded(seed_qs):
+    softening = dataclasses.replace(
+        seed_qs, structure=dataclasses.replace(seed_qs.structure, delta=-10.0)
+    )
+    result = limit_cycle(softening, speed=2.1, settings=CycleSettings(displacement_bound=10.0))
+    assert result.status == "unbounded"
+
+
+def test_not_settled_says_why(seed_qs):
+    hopf = linear_flutter(seed_qs).speed
+    result = limit_cycle(
+        seed_qs,
+        speed=hopf * 1.0005,
+        settings=CycleSettings(chunk=100.0, max_time=200.0, shooting=False),
+    )
+    assert result.status == "not-settled"
+    assert "max_time" in result.message

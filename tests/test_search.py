@@ -1,0 +1,36 @@
+"""The paper's sequential search (Eq. 5) and its relation to the Hopf speed."""
+
+import dataclasses
+
+import pytest
+
+from aeroharvest.analysis.search import SearchSettings, nonlinear_flutter_search
+
+
+def test_linear_search_converges_to_the_hopf_speed_as_the_tolerance_falls(seed_qs):
+    linear = dataclasses.replace(
+        seed_qs, structure=dataclasses.replace(seed_qs.structure, delta=0.0)
+    )
+    gaps = []
+    for tolerance in (1e-3, 1e-5, 1e-7):
+        result = nonlinear_flutter_search(linear, SearchSettings(tolerance=tolerance, t_end=3000.0))
+        assert result.status == "found"
+        gaps.append(abs(result.difference))
+    assert gaps[0] > gaps[1]
+    assert gaps[2] < 2e-5  # the bracket's width, speed_tol = 1e-5, bounds it
+
+
+def test_search_reports_settings_and_hopf_speed(seed_qs):
+    result = nonlinear_flutter_search(seed_qs)
+    data = result.to_dict()
+    assert data["nonlinear_flutter_speed"] == result.speed
+    assert data["hopf_speed"] == pytest.approx(2.01674479074024, rel=1e-12)
+    assert data["settings"]["tolerance"] == 1e-3 and data["settings"]["signal"] == "h"
+    # delta h^3 leaves the Hopf point in place; the criterion fires above it
+    assert result.speed > result.hopf_speed
+
+
+def test_search_that_fires_at_the_start_says_so(seed_qs):
+    result = nonlinear_flutter_search(seed_qs, SearchSettings(tolerance=0.5, start_speed=1.0))
+    assert result.status == "fired-at-start" and result.speed is None
+    assert "start_speed" in result.message
