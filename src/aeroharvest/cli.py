@@ -306,3 +306,137 @@ def lco(
             f"energy residual: {result.energy_residual:.2e}   "
             f"return residual: {result.return_residual:.2e}"
         )
+
+
+def _parse_settings(pairs) -> dict:
+    from aeroharvest.casefile import _parse_value
+
+    out = {}
+    for pair in pairs:
+        if "=" not in pair:
+            raise ParameterError(f"--setting {pair!r}: write key=value, e.g. t_end=500")
+        key, raw = pair.split("=", 1)
+        out[key.strip()] = _parse_value(raw.strip())
+    return out
+
+
+@main.command(name="sweep")
+@case_options
+@click.option(
+    "--vary",
+    "varies",
+    multiple=True,
+    required=True,
+    metavar="KEY=START:STOP:N",
+    help="A varied key and its values (START:STOP:N inclusive, or a,b,c); repeatable. "
+    "KEY is section.key or speed.",
+)
+@click.option(
+    "--log",
+    "log_keys",
+    multiple=True,
+    metavar="KEY",
+    help="Space this key's START:STOP:N logarithmically.",
+)
+@click.option(
+    "--quantity",
+    type=click.Choice(["flutter", "search", "lco"]),
+    default="flutter",
+    show_default=True,
+)
+@click.option(
+    "--setting",
+    "setting_pairs",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="A setting of the quantity (e.g. t_end=500 for search), repeatable.",
+)
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    required=True,
+    help="NetCDF file; an interrupted sweep rerun with the same arguments resumes.",
+)
+@click.option("--workers", type=int, default=None, help="Local processes (default: all cores).")
+@click.option("--batch-size", type=int, default=None, help="Points per task.")
+@click.option(
+    "--scheduler",
+    default=None,
+    metavar="tcp://HOST:PORT",
+    help="Run on a Dask distributed scheduler (needs aeroharvest[dask]).",
+)
+@user_errors
+def sweep_command(
+    case,
+    assignments,
+    no_harvester,
+    varies,
+    log_keys,
+    quantity,
+    setting_pairs,
+    out,
+    workers,
+    batch_size,
+    scheduler,
+) -> None:
+    """Sweep a quantity over the Cartesian product of varied keys; results saved to --out."""
+    from aeroharvest.sweep import parse_range, sweep
+
+    vary = {}
+    for item in varies:
+        if "=" not in item:
+            raise ParameterError(
+                f"--vary {item!r}: write KEY=START:STOP:N, e.g. harvester.kappa=2e-6:10e-6:9"
+            )
+        key, text = item.split("=", 1)
+        vary[key.strip()] = parse_range(text.strip(), log=key.strip() in log_keys)
+    for key in log_keys:
+        if key not in vary:
+            raise ParameterError(f"--log {key!r} names no --vary key")
+    client = None
+    if scheduler is not None:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise ParameterError(
+                "--scheduler needs Dask: pip install 'aeroharvest[dask]'"
+            ) from None
+        client = Client(scheduler)
+    data = sweep(
+        resolve_case(case, assignments, no_harvester),
+        vary,
+        quantity,
+        settings=_parse_settings(setting_pairs),
+        store=out,
+        workers=workers,
+        batch_size=batch_size,
+        client=client,
+    )
+    failed = int((data["status"].values == "error").sum())
+    click.echo(f"wrote {out}: {data.sizes} points, {failed} failed")
+
+
+@main.command()
+@click.argument("file", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Image file (default: FILE with .png).",
+)
+@user_errors
+def plot(file, out) -> None:
+    """Draw a saved sweep, time history or limit cycle (.nc) without recomputing."""
+    import xarray as xr
+
+    from aeroharvest.plotting import plot_dataset
+
+    try:
+        data = xr.load_dataset(file)
+    except (OSError, ValueError) as exc:
+        raise ParameterError(f"{file}: not a readable NetCDF file ({exc})") from None
+    try:
+        written = plot_dataset(data, out or file.with_suffix(".png"))
+    except ValueError as exc:
+        raise ParameterError(f"{file}: {exc}") from None
+    click.echo(f"wrote {written}")

@@ -1,0 +1,168 @@
+"""Sweeps: equal to point-by-point, resumable without recomputation, failures recorded, Dask."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import xarray as xr
+
+import aeroharvest.sweep as sweep_module
+from aeroharvest import ParameterError, flutter, with_overrides
+from aeroharvest.analysis.limit_cycle import limit_cycle
+from aeroharvest.sweep import parse_range, sweep
+
+KAPPAS = [2e-6, 5e-6, 8e-6]
+LAMS = [1e8, 0.48e9, 2e9]
+
+
+def test_sweep_equals_points_computed_one_by_one(seed_qs):
+    data = sweep(
+        seed_qs,
+        {"harvester.kappa": KAPPAS, "harvester.lam": LAMS},
+        "flutter",
+        workers=2,
+        batch_size=2,
+        progress=False,
+    )
+    assert data["flutter_speed"].dims == ("harvester.kappa", "harvester.lam")
+    for i, kappa in enumerate(KAPPAS):
+        for j, lam in enumerate(LAMS):
+            case = with_overrides(seed_qs, [f"harvester.kappa={kappa!r}", f"harvester.lam={lam!r}"])
+            assert data["flutter_speed"].values[i, j] == flutter(case).speed
+    assert json.loads(data.attrs["case"])["harvester"]["kappa"] == 5e-6
+
+
+def test_lco_sweep_over_speed_matches_limit_cycle(seed_qs):
+    data = sweep(seed_qs, {"speed": [1.5, 2.1]}, "lco", workers=1, progress=False)
+    assert list(data["status"].values) == ["decaying", "limit-cycle"]
+    direct = limit_cycle(seed_qs, speed=2.1)
+    assert data["P_e"].values[1] == direct.power["P_e"]
+    assert data["amplitude_h"].values[1] == direct.amplitude["h"]
+    assert np.isnan(data["P_e"].values[0])
+
+
+def test_failing_point_is_recorded_and_the_sweep_goes_on(seed_qs):
+    data = sweep(seed_qs, {"harvester.lam": [1e8, -1.0, 1e9]}, "flutter", workers=1, progress=False)
+    assert list(data["status"].values) == ["flutter", "error", "flutter"]
+    assert "harvester.lam" in data["message"].values[1]
+    assert np.isnan(data["flutter_speed"].values[1])
+
+
+def test_bad_sweep_arguments_say_what_is_wrong(seed_qs):
+    with pytest.raises(ParameterError, match="speed.*'lco' only"):
+        sweep(seed_qs, {"speed": [1.0]}, "flutter")
+    with pytest.raises(ParameterError, match="not a numeric case key"):
+        sweep(seed_qs, {"harvester.kapa": [1.0]}, "flutter")
+    with pytest.raises(ParameterError, match="needs 'speed'"):
+        sweep(seed_qs, {"harvester.kappa": [1e-6]}, "lco")
+    with pytest.raises(ParameterError, match="quantity"):
+        sweep(seed_qs, {"harvester.kappa": [1e-6]}, "power")
+    with pytest.raises(ParameterError, match="start:stop:count"):
+        parse_range("1:2")
+
+
+def test_resume_computes_only_the_missing_points(seed_qs, tmp_path, monkeypatch):
+    store = tmp_path / "s.nc"
+    vary = {"harvester.kappa": np.linspace(2e-6, 1e-5, 6), "harvester.lam": LAMS}
+    full = sweep(seed_qs, vary, "flutter", workers=1, progress=False)
+    # A first run that dies after two batches: the store keeps them.
+    calls = []
+    real = sweep_module.run_batch
+
+    def dying(plan, indices):
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        calls.append(list(indices))
+        return real(plan, indices)
+
+    monkeypatch.setattr(sweep_module, "run_batch", dying)
+    with pytest.raises(KeyboardInterrupt):
+        sweep(seed_qs, vary, "flutter", store=store, workers=1, batch_size=3, progress=False)
+    assert not store.exists()
+    done = {i for batch in calls for i in batch}
+    assert len(done) == 6
+    # The rerun computes exactly the rest.
+    second = []
+
+    def counting(plan, indices):
+        second.append(list(indices))
+        return real(plan, indices)
+
+    monkeypatch.setattr(sweep_module, "run_batch", counting)
+    resumed = sweep(seed_qs, vary, "flutter", store=store, workers=1, batch_size=3, progress=False)
+    recomputed = {i for batch in second for i in batch}
+    assert recomputed.isdisjoint(done) and len(recomputed) + len(done) == 18
+    xr.testing.assert_identical(resumed, full)
+    assert store.exists() and not store.with_name("s.nc.partial").exists()
+    xr.testing.assert_identical(xr.load_dataset(store), full)
+
+
+def test_a_killed_sweep_process_resumes_to_the_same_result(seed_qs, tmp_path):
+    store = tmp_path / "k.nc"
+    args = [
+        sys.executable,
+        "-m",
+        "aeroharvest",
+        "sweep",
+        "seed-quasi-steady",
+        "--vary",
+        "harvester.kappa=2e-6:1e-5:40",
+        "--quantity",
+        "flutter",
+        "--workers",
+        "1",
+        "--batch-size",
+        "1",
+        "--out",
+        str(store),
+    ]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    partial = store.with_name("k.nc.partial")
+    deadline = time.time() + 60
+    while time.time() < deadline and len(list(partial.glob("batch-*.nc"))) < 3:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    if store.exists():
+        pytest.skip("the sweep finished before it could be killed")
+    written = len(list(partial.glob("batch-*.nc")))
+    assert 3 <= written < 40
+    result = subprocess.run(args, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    uninterrupted = sweep(
+        seed_qs,
+        {"harvester.kappa": np.linspace(2e-6, 1e-5, 40)},
+        "flutter",
+        workers=1,
+        progress=False,
+    )
+    xr.testing.assert_identical(xr.load_dataset(store), uninterrupted)
+
+
+def test_a_store_of_another_sweep_is_not_mixed_in(seed_qs, tmp_path, monkeypatch):
+    store = tmp_path / "m.nc"
+    partial = store.with_name("m.nc.partial")
+    partial.mkdir()
+    (partial / "manifest.json").write_text(json.dumps({"fingerprint": "something else"}))
+    with pytest.raises(ParameterError, match="different, unfinished sweep"):
+        sweep(seed_qs, {"harvester.kappa": KAPPAS}, "flutter", store=store, progress=False)
+
+
+@pytest.mark.slow
+def test_dask_backend_gives_the_same_dataset(seed_qs):
+    distributed = pytest.importorskip("distributed")
+    vary = {"harvester.kappa": KAPPAS, "harvester.lam": LAMS}
+    local = sweep(seed_qs, vary, "flutter", workers=1, progress=False)
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        assert len(client.scheduler_info()["workers"]) == 2
+        remote = sweep(seed_qs, vary, "flutter", client=client, batch_size=2, progress=False)
+    xr.testing.assert_identical(remote, local)
