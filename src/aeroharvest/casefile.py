@@ -3,7 +3,8 @@
 Schema (all dimensionless, ``../shared/docs/model.md``)::
 
     [structure]  beta, x_alpha, r_alpha, gamma, zeta_h = 0, zeta_alpha = 0, delta = 0
-    [aero]       model = "quasi-steady" | "unsteady", mu, a, chord = 2 (quasi-steady only: c/b)
+    [aero]       model = "quasi-steady" | "unsteady", mu, a,
+                 chord = 2 and extra_pitch_damping = true (quasi-steady only: c/b, Eq. (2)'s last term)
     [harvester]  kappa, lam, eta                 (section absent: the 2-DOF section)
     [initial]    h, alpha, h_dot, alpha_dot, x1, x2 (unsteady only), v (harvester only); default 0
 
@@ -40,7 +41,7 @@ SCHEMA: dict[str, dict[str, bool]] = {
         "zeta_alpha": False,
         "delta": False,
     },
-    "aero": {"model": True, "mu": True, "a": True, "chord": False},
+    "aero": {"model": True, "mu": True, "a": True, "chord": False, "extra_pitch_damping": False},
     "harvester": {"kappa": True, "lam": True, "eta": True},
     "initial": {name: False for name in InitialConditions.labels()},
 }
@@ -82,11 +83,12 @@ def case_from_table(table: dict, source: str = "case") -> Case:
     if model == "quasi-steady":
         aero = QuasiSteadyAerodynamics(**aero_table)
     else:
-        if "chord" in aero_table:
-            raise ParameterError(
-                f"{source}: aero.chord = {aero_table['chord']!r} applies only to "
-                "aero.model = 'quasi-steady' (the unsteady model has c = 2b)"
-            )
+        for key in ("chord", "extra_pitch_damping"):
+            if key in aero_table:
+                raise ParameterError(
+                    f"{source}: aero.{key} = {aero_table[key]!r} applies only to "
+                    "aero.model = 'quasi-steady' (the unsteady model is Theodorsen's, c = 2b)"
+                )
         aero = UnsteadyAerodynamics(**aero_table)
     harvester = None
     if "harvester" in table:
@@ -112,7 +114,12 @@ def to_toml(case: Case) -> str:
     for section, values in table.items():
         lines.append(f"\n[{section}]")
         for key, value in values.items():
-            lines.append(f'{key} = "{value}"' if isinstance(value, str) else f"{key} = {value!r}")
+            if isinstance(value, str):
+                lines.append(f'{key} = "{value}"')
+            elif isinstance(value, bool):
+                lines.append(f"{key} = {'true' if value else 'false'}")
+            else:
+                lines.append(f"{key} = {value!r}")
     return "\n".join(lines) + "\n"
 
 
@@ -170,8 +177,9 @@ def with_overrides(
         explicit.add(target.strip())
     if "aero.model" in explicit and table["aero"]["model"] != case.aero.model_name:
         # Keys that belong to the old model only go with it, unless set explicitly.
-        if "aero.chord" not in explicit:
-            table["aero"].pop("chord", None)
+        for key in ("chord", "extra_pitch_damping"):
+            if f"aero.{key}" not in explicit:
+                table["aero"].pop(key, None)
         for lag in ("x1", "x2"):
             if f"initial.{lag}" not in explicit:
                 table.get("initial", {}).pop(lag, None)

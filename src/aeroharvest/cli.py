@@ -440,3 +440,29 @@ def plot(file, out) -> None:
     except ValueError as exc:
         raise ParameterError(f"{file}: {exc}") from None
     click.echo(f"wrote {written}")
+
+
+@main.command()
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=Path("paper"),
+    show_default=True,
+    help="Folder for the figures, their data and the report.",
+)
+@click.option("--quick", is_flag=True, help="Coarse grids (a smoke test of the whole pipeline).")
+@click.option("--workers", type=int, default=None, help="Processes (default: all cores).")
+@user_errors
+def reproduce(out, quick, workers) -> None:
+    """Reproduce the paper: figures 2-17, their data (NetCDF) and report.md / report.html."""
+    import time
+
+    from aeroharvest.reproduce import ReproduceSettings
+    from aeroharvest.reproduce import reproduce as run_reproduction
+
+    started = time.perf_counter()
+    report = run_reproduction(out, ReproduceSettings(quick=quick, workers=workers))
+    click.echo(
+        f"wrote {report} and {len(list(out.glob('fig*.png')))} figures to {out}/ in "
+        f"{time.perf_counter() - started:.1f} s"
+    )

@@ -85,6 +85,7 @@ class Case:
         aero = {"model": self.aero.model_name, "mu": self.aero.mu, "a": self.aero.a}
         if isinstance(self.aero, QuasiSteadyAerodynamics):
             aero["chord"] = self.aero.chord
+            aero["extra_pitch_damping"] = self.aero.extra_pitch_damping
         out: dict = {"name": self.name, "structure": asdict(self.structure), "aero": aero}
         if self.harvester is not None:
             out["harvester"] = asdict(self.harvester)

@@ -16,7 +16,7 @@ import numpy as np
 
 from aeroharvest.model.aerodynamics.thin_airfoil import ThinAirfoilTerms
 from aeroharvest.model.loads import LinearLoads
-from aeroharvest.validation import check_range
+from aeroharvest.validation import ParameterError, check_range
 
 CANONICAL_CHORD = 2.0
 LITERAL_CHORD = 0.5
@@ -34,11 +34,15 @@ class QuasiSteadyAerodynamics:
         Elastic-axis position in semichords aft of mid-chord (``x_f = b (1 + a)``).
     chord
         ``c / b``: 2 in the canonical reading, 0.5 in the paper's literal ``c = b/2``.
+    extra_pitch_damping
+        Keep the last term of Eq. (2), ``-(1/16) rho U c^3 pi alpha_dot`` (canonical: yes). It is
+        absent from Theodorsen's quasi-steady limit; off, the loads are Theodorsen's with C = 1.
     """
 
     mu: float
     a: float
     chord: float = CANONICAL_CHORD
+    extra_pitch_damping: bool = True
 
     model_name = "quasi-steady"
     state_labels = ()
@@ -58,15 +62,21 @@ class QuasiSteadyAerodynamics:
             ),
         )
         set_(self, "chord", check_range("aero.chord", self.chord, above=0.0, meaning="c / b"))
+        if not isinstance(self.extra_pitch_damping, bool):
+            raise ParameterError(
+                f"aero.extra_pitch_damping = {self.extra_pitch_damping!r} must be true or false"
+            )
 
     @property
     def reading(self) -> str:
         """Which reading of the paper's chord this model uses."""
         if self.chord == CANONICAL_CHORD:
-            return "canonical (c = 2b)"
-        if self.chord == LITERAL_CHORD:
-            return "literal (c = b/2)"
-        return f"custom (c = {self.chord:g} b)"
+            text = "canonical (c = 2b)"
+        elif self.chord == LITERAL_CHORD:
+            text = "literal (c = b/2)"
+        else:
+            text = f"custom (c = {self.chord:g} b)"
+        return text if self.extra_pitch_damping else text + " without Eq. (2)'s last term"
 
     def loads(self, speed: float) -> LinearLoads:
         """Linear loads at dimensionless speed ``U/(omega_h b)``."""
@@ -74,6 +84,7 @@ class QuasiSteadyAerodynamics:
         weights = terms.circulatory_weights(speed)
         damping = terms.noncirculatory_damping(speed)
         damping = damping - np.outer(weights, terms.downwash_velocity())
-        damping[1, 1] += self.chord**3 / (16.0 * self.mu) * speed
+        if self.extra_pitch_damping:
+            damping[1, 1] += self.chord**3 / (16.0 * self.mu) * speed
         stiffness = -np.outer(weights, terms.downwash_displacement(speed))
         return LinearLoads(mass=terms.mass(), damping=damping, stiffness=stiffness)
