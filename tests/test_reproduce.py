@@ -20,7 +20,7 @@ def test_quick_reproduction_writes_every_figure_and_the_report(tmp_path):
     text = report.read_text()
     # every headline number of the paper has its row, with a finite value beside it
     for value in PAPER.values():
-        assert f"| {value:.4g} |" in text
+        assert f"| {value:.5g} |" in text
     rows = [line for line in text.splitlines() if line.startswith("| U*") or " at flutter " in line]
     assert len(rows) == len(PAPER)
     assert not any("nan" in row for row in rows)

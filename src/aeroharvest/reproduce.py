@@ -812,7 +812,7 @@ def write_report(data: dict, findings: list[dict], out: Path) -> tuple[Path, Pat
         ours = row["ours"]
         diff = ours - row["paper"] if ours is not None and np.isfinite(ours) else np.nan
         lines.append(
-            f"| {row['quantity']} | {row['paper']:.4g} | {ours:.5g} | {diff:+.4g} | "
+            f"| {row['quantity']} | {row['paper']:.5g} | {ours:.5g} | {diff:+.4g} | "
             f"{diff / row['paper']:+.1%} | {row['how']} |"
         )
     h = data["headline"]

@@ -32,7 +32,7 @@ from aeroharvest.validation import ParameterError, check_choice
 
 QUANTITIES = ("flutter", "search", "lco")
 #: Points per task by default: enough work to pay for a task's overhead.
-DEFAULT_BATCH = {"flutter": 64, "search": 1, "lco": 8}
+DEFAULT_BATCH = {"flutter": 512, "search": 1, "lco": 8}
 
 
 def _quantity_variables(case: Case, quantity: str) -> list[str]:
@@ -124,26 +124,53 @@ class SweepPlan:
         return {k: self.values[d][i] for d, (k, i) in enumerate(zip(self.keys, index, strict=True))}
 
 
+def _flutter_row(r) -> dict:
+    return {
+        "flutter_speed": r.speed,
+        "flutter_frequency": r.frequency,
+        "divergence_speed": r.divergence_speed,
+        "status": r.status,
+        "message": r.message,
+    }
+
+
 def run_batch(plan: SweepPlan, indices: list[int]) -> list[tuple[int, dict]]:
     """Evaluate the points ``indices`` of ``plan``; failures become a status, not an exception.
 
+    Linear flutter points go through the vectorised :func:`linear_flutter_batch` together.
     Module level so that worker processes (local or Dask) can import it.
     """
+    from aeroharvest.analysis.stability import linear_flutter_batch
     from aeroharvest.casefile import case_from_table
 
     base = case_from_table(plan.case_table, plan.case_table.get("name", "case"))
     settings = _settings_object(plan.quantity, plan.settings)
-    results = []
+    rows: dict[int, dict] = {}
+    cases: dict[int, Case] = {}
     for flat in indices:
         point = plan.point(flat)
         try:
             assignments = [f"{k}={v!r}" for k, v in point.items() if k != "speed"]
-            case = with_overrides(base, assignments) if assignments else base
-            row = evaluate_point(case, plan.quantity, settings, point.get("speed"))
+            cases[flat] = with_overrides(base, assignments) if assignments else base
         except Exception as exc:  # a failing point is recorded, not fatal
-            row = {"status": "error", "message": f"{type(exc).__name__}: {exc}"}
-        results.append((flat, row))
-    return results
+            rows[flat] = {"status": "error", "message": f"{type(exc).__name__}: {exc}"}
+    if plan.quantity == "flutter" and cases:
+        try:
+            for flat, result in zip(
+                cases, linear_flutter_batch(list(cases.values()), settings), strict=True
+            ):
+                rows[flat] = _flutter_row(result)
+            cases = {}
+        except Exception:  # noqa: BLE001 - fall back to one point at a time, to isolate failures
+            pass
+    for flat, case in cases.items():
+        try:
+            rows[flat] = evaluate_point(
+                case, plan.quantity, settings, plan.point(flat).get("speed")
+            )
+        except Exception as exc:  # a failing point is recorded, not fatal
+            rows[flat] = {"status": "error", "message": f"{type(exc).__name__}: {exc}"}
+    return [(flat, rows[flat]) for flat in indices]
 
 
 class _Store:

@@ -20,6 +20,7 @@ import numpy as np
 from scipy.optimize import brentq, linear_sum_assignment
 
 from aeroharvest.model import AeroelasticSystem, Case
+from aeroharvest.model.impedance_stack import ImpedanceStack
 from aeroharvest.validation import ParameterError, check_range
 
 SHIFT = 1.0
@@ -135,13 +136,14 @@ def polish_eigenvalue(
 class FlutterSettings:
     """Settings of the linear flutter search.
 
-    ``min_speed`` to ``max_speed`` is scanned on a grid (uniform up to 1, then geometric with ratio
-    ``1 + step``); the first crossing of an oscillatory mode is refined to ``rtol``.
+    ``min_speed`` to ``max_speed`` is scanned on a grid (uniform with spacing ``2 step`` up to 1,
+    then geometric with ratio ``1 + step``); the first crossing of an oscillatory mode is refined
+    to ``rtol``. A mode that is unstable only between two grid speeds is not seen: lower ``step``.
     """
 
     min_speed: float = 1e-3
     max_speed: float = 200.0
-    step: float = 0.01
+    step: float = 0.02
     rtol: float = 1e-13
 
     def __post_init__(self) -> None:
@@ -152,7 +154,7 @@ class FlutterSettings:
 
     def grid(self) -> np.ndarray:
         """The speeds scanned."""
-        low = np.arange(self.min_speed, min(1.0, self.max_speed), self.step)
+        low = np.arange(self.min_speed, min(1.0, self.max_speed), 2 * self.step)
         start = max(1.0, self.min_speed)
         count = int(np.ceil(np.log(self.max_speed / start) / np.log1p(self.step))) + 1
         high = start * (1.0 + self.step) ** np.arange(max(count, 1))
@@ -199,120 +201,224 @@ class LinearFlutter:
         }
 
 
-def _refine_hopf(
-    system: AeroelasticSystem,
-    low: float,
-    high: float,
-    guess_speed: float,
-    guess_frequency: float,
-    rtol: float,
-) -> tuple[float, float]:
-    """Solve ``det Z(i omega, U) = 0`` for ``(U, omega)`` by Newton, falling back to bisection."""
-    speed, omega = guess_speed, guess_frequency
+def _newton_hopf(stack: ImpedanceStack, speed: np.ndarray, omega: np.ndarray, rtol: float):
+    """Solve ``det Z(i omega, U) = 0`` for every case at once by Newton's method in ``(U, omega)``."""
+    speed, omega = speed.astype(float).copy(), omega.astype(float).copy()
+    converged = np.zeros(len(speed), dtype=bool)
     for _ in range(40):
-        value, slope = system.characteristic(1j * omega, speed)
-        du = 1e-6 * max(1.0, speed)
-        plus, _ = system.characteristic(1j * omega, speed + du)
-        minus, _ = system.characteristic(1j * omega, speed - du)
-        d_speed = (plus - minus) / (2 * du)
-        d_omega = 1j * slope
-        jac = np.array([[d_speed.real, d_omega.real], [d_speed.imag, d_omega.imag]])
-        try:
-            delta = np.linalg.solve(jac, -np.array([value.real, value.imag]))
-        except np.linalg.LinAlgError:
+        active = ~converged & np.isfinite(speed) & np.isfinite(omega)
+        if not active.any():
             break
-        speed += delta[0]
-        omega += delta[1]
-        if abs(delta[0]) <= rtol * abs(speed) and abs(delta[1]) <= rtol * abs(omega):
-            break
-    width = high - low
-    if np.isfinite(speed) and low - 0.5 * width <= speed <= high + 0.5 * width:
-        return float(speed), float(abs(omega))
+        idx = np.nonzero(active)[0]
+        value, d_s, d_u = stack.take(idx).characteristic(1j * omega[idx], speed[idx])
+        d_w = 1j * d_s
+        # [[Re dF/dU, Re dF/dw], [Im dF/dU, Im dF/dw]] [dU, dw] = -[Re F, Im F]
+        a, b, c, d = d_u.real, d_w.real, d_u.imag, d_w.imag
+        det = a * d - b * c
+        with np.errstate(divide="ignore", invalid="ignore"):
+            du = (-value.real * d + value.imag * b) / det
+            dw = (-value.imag * a + value.real * c) / det
+        speed[idx] += du
+        omega[idx] += dw
+        done = (np.abs(du) <= rtol * np.abs(speed[idx])) & (np.abs(dw) <= rtol * np.abs(omega[idx]))
+        converged[idx[done]] = True
+    return speed, np.abs(omega), converged
 
-    def growth(u: float) -> float:
-        values = _eigenvalues_of_stack(system.state_matrix(u)[None])[0]
-        _, crit = _oscillatory_growth(values[None])
-        return polish_eigenvalue(system, complex(crit[0]), u).real
 
-    speed = brentq(growth, low, high, xtol=1e-300, rtol=max(rtol, 1e-15), maxiter=200)
-    values = _eigenvalues_of_stack(system.state_matrix(speed)[None])[0]
-    _, crit = _oscillatory_growth(values[None])
-    return float(speed), float(abs(polish_eigenvalue(system, complex(crit[0]), speed).imag))
+def _divergence_batch(stack: ImpedanceStack, settings: FlutterSettings) -> np.ndarray:
+    """First divergence speed per case (NaN if none): roots of ``det(Z0 + U^2 Z2) = 0``."""
+    n = len(stack)
+    z1 = stack.static_stiffness(np.ones(n))
+    z2 = stack.static_stiffness(np.full(n, 2.0))
+    quadratic = (z2 - z1) / 3.0
+    constant = z1 - quadratic
+    a = np.linalg.det(quadratic)
+    b = (
+        constant[:, 0, 0] * quadratic[:, 1, 1]
+        + quadratic[:, 0, 0] * constant[:, 1, 1]
+        - constant[:, 0, 1] * quadratic[:, 1, 0]
+        - quadratic[:, 0, 1] * constant[:, 1, 0]
+    )
+    c = np.linalg.det(constant)
+    out = np.full(n, np.nan)
+    for k in range(n):
+        roots = (
+            np.roots([a[k], b[k], c[k]])
+            if abs(a[k]) > 1e-300
+            else (np.array([-c[k] / b[k]]) if b[k] != 0 else np.array([]))
+        )
+        speeds = sorted(
+            np.sqrt(r.real)
+            for r in np.atleast_1d(roots)
+            if abs(r.imag) <= 1e-12 * abs(r) and r.real > 0
+        )
+        speeds = [u for u in speeds if settings.min_speed <= u <= settings.max_speed]
+        if speeds:
+            out[k] = speeds[0]
+    return out
 
 
 def divergence_speed(case: Case, settings: FlutterSettings | None = None) -> float | None:
-    """First speed where ``det Z(0, U)`` (the static stiffness) changes sign, or None."""
+    """First speed where ``det Z(0, U)`` (the static stiffness) changes sign, or None.
+
+    The static stiffness is ``Z0 + U^2 Z2`` exactly (the harvester adds nothing at ``s = 0``), so
+    ``det Z(0, U)`` is a quadratic in ``U^2``, solved in closed form.
+    """
+    value = _divergence_batch(ImpedanceStack.from_cases([case]), settings or FlutterSettings())[0]
+    return None if np.isnan(value) else float(value)
+
+
+def _scan(coefficients, grid: np.ndarray, chunk: int = 24):
+    """First crossing of an oscillatory mode per case on ``grid``, scanning up in chunks.
+
+    Returns the bracket index (-1: none; -2: unstable at the first speed) and the growth rates and
+    critical eigenvalues at both ends of the bracket.
+    """
+    a0, a1, a2 = coefficients
+    n = a0.shape[0]
+    bracket = np.full(n, -1)
+    low = np.zeros((n, 2))
+    ends = np.zeros((n, 2), dtype=complex)
+    previous_growth = np.full(n, np.nan)
+    previous_critical = np.zeros(n, dtype=complex)
+    active = np.arange(n)
+    for begin in range(0, len(grid), chunk):
+        if active.size == 0:
+            break
+        speeds = grid[begin : begin + chunk]
+        u = speeds[None, :, None, None]
+        matrices = a0[active, None] + u * a1[active, None] + u**2 * a2[active, None]
+        growth, critical = _oscillatory_growth(_eigenvalues_of_stack(matrices))
+        growth = np.concatenate([previous_growth[active, None], growth], axis=1)
+        critical = np.concatenate([previous_critical[active, None], critical], axis=1)
+        if begin == 0:
+            unstable = growth[:, 1] >= 0.0
+            bracket[active[unstable]] = -2
+        crossing = (growth[:, :-1] < 0.0) & (growth[:, 1:] >= 0.0)
+        found = crossing.any(axis=1) & (bracket[active] != -2)
+        first = np.argmax(crossing, axis=1)
+        for k in np.nonzero(found)[0]:
+            j = first[k]
+            case_index = active[k]
+            bracket[case_index] = begin + j - 1
+            low[case_index] = growth[k, j : j + 2]
+            ends[case_index] = critical[k, j : j + 2]
+        previous_growth[active] = growth[:, -1]
+        previous_critical[active] = critical[:, -1]
+        active = active[(bracket[active] == -1)]
+    return bracket, low, ends
+
+
+def linear_flutter_batch(
+    cases: list[Case], settings: FlutterSettings | None = None
+) -> list[LinearFlutter]:
+    """:func:`linear_flutter` for many cases (one state layout) at once, vectorised over cases.
+
+    The scan of ``A(U)``'s eigenvalues goes up the grid in chunks and stops for each case at its
+    first crossing; the crossing is refined by Newton's method on ``det Z(i omega, U) = 0`` for all
+    cases together, with bisection on the polished growth rate where Newton fails.
+    """
     settings = settings or FlutterSettings()
+    cases = list(cases)
+    if not cases:
+        return []
+    stack = ImpedanceStack.from_cases(cases)
+    grid = settings.grid()
+    a0, a1, a2 = stack.state_matrix_coefficients()
+    bracket, growth, critical = _scan((a0, a1, a2), grid)
+    divergence = _divergence_batch(stack, settings)
+    found = np.nonzero(bracket >= 0)[0]
+    speed = np.full(len(cases), np.nan)
+    omega = np.full(len(cases), np.nan)
+    if found.size:
+        k = bracket[found]
+        g0, g1 = growth[found, 0], growth[found, 1]
+        fraction = -g0 / (g1 - g0)
+        lo, hi = grid[k], grid[k + 1]
+        guess = lo + fraction * (hi - lo)
+        w0, w1 = np.abs(critical[found, 0].imag), np.abs(critical[found, 1].imag)
+        refined, frequency, ok = _newton_hopf(
+            stack.take(found), guess, w0 + fraction * (w1 - w0), settings.rtol
+        )
+        width = hi - lo
+        ok &= (refined >= lo - 0.5 * width) & (refined <= hi + 0.5 * width)
+        speed[found], omega[found] = refined, frequency
+        for j in np.nonzero(~ok)[0]:
+            speed[found[j]], omega[found[j]] = _bisect_hopf(cases[found[j]], lo[j], hi[j])
+    flutters = np.nonzero(np.isfinite(speed))[0]
+    check = np.full(len(cases), np.nan)
+    if flutters.size:
+        u = speed[flutters][:, None, None]
+        at_flutter = _eigenvalues_of_stack(a0[flutters] + u * a1[flutters] + u**2 * a2[flutters])
+        nearest = np.argmin(np.abs(at_flutter - 1j * omega[flutters][:, None]), axis=1)
+        check[flutters] = at_flutter[np.arange(flutters.size), nearest].real
+    results = []
+    for i, case in enumerate(cases):
+        div = None if np.isnan(divergence[i]) else float(divergence[i])
+        if bracket[i] == -2:
+            results.append(
+                LinearFlutter(
+                    case=case,
+                    speed=None,
+                    frequency=None,
+                    divergence_speed=div,
+                    status="unstable-at-start",
+                    critical_real_part=None,
+                    settings=settings,
+                    message=f"an oscillatory mode is already unstable at the lowest speed "
+                    f"{grid[0]:g}; lower flutter.min_speed",
+                )
+            )
+            continue
+        if bracket[i] == -1:
+            results.append(
+                LinearFlutter(
+                    case=case,
+                    speed=None,
+                    frequency=None,
+                    divergence_speed=div,
+                    status="stable",
+                    critical_real_part=None,
+                    settings=settings,
+                    message=f"no oscillatory mode crosses to instability up to speed {grid[-1]:g}; "
+                    "raise flutter.max_speed to look further",
+                )
+            )
+            continue
+        message = "flutter (Hopf point) found"
+        if div is not None and div < speed[i]:
+            message += f"; note that static divergence comes first, at {div:.10g}"
+        results.append(
+            LinearFlutter(
+                case=case,
+                speed=float(speed[i]),
+                frequency=float(omega[i]),
+                divergence_speed=div,
+                status="flutter",
+                critical_real_part=float(check[i]),
+                settings=settings,
+                message=message,
+            )
+        )
+    return results
+
+
+def _bisect_hopf(case: Case, low: float, high: float) -> tuple[float, float]:
+    """Fallback: bisection on the polished critical growth rate."""
     system = AeroelasticSystem(case)
 
-    def static(u: float) -> float:
-        return system.characteristic(0.0, u)[0].real
+    def critical(u: float) -> complex:
+        _, crit = _oscillatory_growth(_eigenvalues_of_stack(system.state_matrix(u)[None]))
+        return polish_eigenvalue(system, complex(crit[0]), u)
 
-    grid = settings.grid()
-    values = np.array([static(u) for u in grid])
-    change = np.nonzero(np.sign(values[:-1]) * np.sign(values[1:]) <= 0)[0]
-    if change.size == 0:
-        return None
-    k = change[0]
-    if values[k] == 0.0:
-        return float(grid[k])
-    return float(brentq(static, grid[k], grid[k + 1], xtol=1e-300, rtol=1e-15, maxiter=200))
+    speed = brentq(lambda u: critical(u).real, low, high, xtol=1e-300, rtol=1e-15, maxiter=200)
+    return float(speed), float(abs(critical(speed).imag))
 
 
 def linear_flutter(case: Case, settings: FlutterSettings | None = None) -> LinearFlutter:
     """Linear flutter speed and frequency of ``case`` (eigenvalues of ``A(U)``, refined on ``det Z``).
 
     The nonlinear term ``delta h^3`` has no part in it: it leaves the linearisation, and so the Hopf
-    point, unchanged.
+    point, unchanged. The same computation as :func:`linear_flutter_batch` for one case.
     """
-    settings = settings or FlutterSettings()
-    system = AeroelasticSystem(case)
-    grid = settings.grid()
-    values = _eigenvalues_of_stack(system.state_matrices(grid))
-    growth, critical = _oscillatory_growth(values)
-    divergence = divergence_speed(case, settings)
-    if growth[0] >= 0.0:
-        return LinearFlutter(
-            case=case,
-            speed=None,
-            frequency=None,
-            divergence_speed=divergence,
-            status="unstable-at-start",
-            critical_real_part=None,
-            settings=settings,
-            message=f"an oscillatory mode is already unstable at the lowest speed "
-            f"{grid[0]:g}; lower flutter.min_speed",
-        )
-    crossings = np.nonzero((growth[:-1] < 0.0) & (growth[1:] >= 0.0))[0]
-    if crossings.size == 0:
-        return LinearFlutter(
-            case=case,
-            speed=None,
-            frequency=None,
-            divergence_speed=divergence,
-            status="stable",
-            critical_real_part=None,
-            settings=settings,
-            message=f"no oscillatory mode crosses to instability up to speed "
-            f"{grid[-1]:g}; raise flutter.max_speed to look further",
-        )
-    k = crossings[0]
-    fraction = -growth[k] / (growth[k + 1] - growth[k])
-    guess = grid[k] + fraction * (grid[k + 1] - grid[k])
-    omega0 = abs(critical[k].imag) + fraction * (abs(critical[k + 1].imag) - abs(critical[k].imag))
-    speed, frequency = _refine_hopf(system, grid[k], grid[k + 1], guess, omega0, settings.rtol)
-    check_values = _eigenvalues_of_stack(system.state_matrix(speed)[None])[0]
-    nearest = check_values[np.argmin(np.abs(check_values - 1j * frequency))]
-    message = "flutter (Hopf point) found"
-    if divergence is not None and divergence < speed:
-        message += f"; note that static divergence comes first, at {divergence:.10g}"
-    return LinearFlutter(
-        case=case,
-        speed=speed,
-        frequency=frequency,
-        divergence_speed=divergence,
-        status="flutter",
-        critical_real_part=float(nearest.real),
-        settings=settings,
-        message=message,
-    )
+    return linear_flutter_batch([case], settings)[0]

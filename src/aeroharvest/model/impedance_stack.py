@@ -1,0 +1,168 @@
+"""The reduced impedance ``Z(s, U)`` of many cases at once, vectorised over cases.
+
+Every matrix of the assembled model is a polynomial of degree at most 2 in the speed ``U``
+(aerodynamic damping and lag rates grow as ``U``, aerodynamic stiffness as ``U^2``), so each case
+is stored as three coefficient stacks, and ``Z``, ``dZ/ds`` and ``dZ/dU`` are evaluated for all cases
+in a handful of array operations. All cases must share one state layout (one aerodynamic model,
+harvester present or not in all), as the points of a sweep do.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from aeroharvest.model.case import Case
+from aeroharvest.model.loads import LinearLoads
+from aeroharvest.model.system import AeroelasticSystem
+
+
+def _combined(system: AeroelasticSystem, speed: float) -> LinearLoads:
+    """Structure and every part at ``speed`` as one LinearLoads (internal states concatenated)."""
+    structure = system.case.structure
+    parts = system.parts(speed)
+    internal = [p for p in parts if p.internal_state_count]
+    m = sum(p.internal_state_count for p in internal)
+    output = np.zeros((2, m))
+    input_displacement = np.zeros((m, 2))
+    input_velocity = np.zeros((m, 2))
+    dynamics = np.zeros((m, m))
+    row = 0
+    for p in internal:
+        k = p.internal_state_count
+        output[:, row : row + k] = p.output
+        input_displacement[row : row + k] = p.input_displacement
+        input_velocity[row : row + k] = p.input_velocity
+        dynamics[row : row + k, row : row + k] = p.dynamics
+        row += k
+    return LinearLoads(
+        mass=structure.mass_matrix() + sum(p.mass for p in parts),
+        damping=structure.damping_matrix() + sum(p.damping for p in parts),
+        stiffness=structure.stiffness_matrix() + sum(p.stiffness for p in parts),
+        output=output,
+        input_displacement=input_displacement,
+        input_velocity=input_velocity,
+        dynamics=dynamics,
+    )
+
+
+_FIELDS = (
+    "mass",
+    "damping",
+    "stiffness",
+    "output",
+    "input_displacement",
+    "input_velocity",
+    "dynamics",
+)
+
+
+@dataclass(frozen=True, eq=False)
+class ImpedanceStack:
+    """Coefficients ``X(U) = X0 + U X1 + U^2 X2`` of every matrix, stacked over cases."""
+
+    coefficients: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+    @classmethod
+    def from_cases(cls, cases: list[Case]) -> ImpedanceStack:
+        """Stack ``cases`` (one state layout); raises ValueError if the layouts differ."""
+        layouts = {case.state_labels for case in cases}
+        if len(layouts) != 1:
+            raise ValueError(f"cases have different state layouts: {sorted(layouts)}")
+        samples = {name: [] for name in _FIELDS}
+        for case in cases:
+            system = AeroelasticSystem(case)
+            at = [_combined(system, u) for u in (0.0, 1.0, -1.0)]
+            for name in _FIELDS:
+                x0, xp, xm = (getattr(a, name) for a in at)
+                samples[name].append((x0, 0.5 * (xp - xm), 0.5 * (xp + xm) - x0))
+        coefficients = {
+            name: tuple(np.array([c[k] for c in samples[name]]) for k in range(3))
+            for name in _FIELDS
+        }
+        return cls(coefficients)
+
+    def __len__(self) -> int:
+        return self.coefficients["mass"][0].shape[0]
+
+    def take(self, index: np.ndarray) -> ImpedanceStack:
+        """The sub-stack of the cases ``index``."""
+        return ImpedanceStack({k: tuple(c[index] for c in v) for k, v in self.coefficients.items()})
+
+    def state_matrix_coefficients(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(A0, A1, A2)`` stacked over cases, ``A(U) = A0 + U A1 + U^2 A2`` (see AeroelasticSystem).
+
+        The mass matrix does not depend on ``U``, so each coefficient of ``A`` is the same assembly
+        applied to the matching coefficient of the loads.
+        """
+        inverse_mass = np.linalg.inv(self.coefficients["mass"][0])
+        n_cases = len(self)
+        m = self.coefficients["dynamics"][0].shape[-1]
+        n = 4 + m
+        out = []
+        for k in range(3):
+            c = {name: value[k] for name, value in self.coefficients.items()}
+            a = np.zeros((n_cases, n, n))
+            if k == 0:
+                a[:, 0:2, 2:4] = np.eye(2)
+            a[:, 2:4, 0:2] = -inverse_mass @ c["stiffness"]
+            a[:, 2:4, 2:4] = -inverse_mass @ c["damping"]
+            a[:, 2:4, 4:] = inverse_mass @ c["output"]
+            a[:, 4:, 0:2] = c["input_displacement"]
+            a[:, 4:, 2:4] = c["input_velocity"]
+            a[:, 4:, 4:] = c["dynamics"]
+            out.append(a)
+        return out[0], out[1], out[2]
+
+    def _at(self, name: str, speed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        c0, c1, c2 = self.coefficients[name]
+        u = speed[:, None, None]
+        return c0 + u * c1 + u**2 * c2, c1 + 2.0 * u * c2
+
+    def evaluate(self, s: np.ndarray, speed: np.ndarray):
+        """``Z``, ``dZ/ds`` and ``dZ/dU`` (each ``(N, 2, 2)`` complex) at per-case ``s`` and ``U``."""
+        s = np.asarray(s, dtype=complex)[:, None, None]
+        speed = np.asarray(speed, dtype=float)
+        mass, _ = self._at("mass", speed)
+        damping, d_damping = self._at("damping", speed)
+        stiffness, d_stiffness = self._at("stiffness", speed)
+        z = mass * s**2 + damping * s + stiffness
+        dz_ds = 2.0 * mass * s + damping
+        dz_du = d_damping * s + d_stiffness
+        m = self.coefficients["dynamics"][0].shape[-1]
+        if m:
+            output, d_output = self._at("output", speed)
+            dynamics, d_dynamics = self._at("dynamics", speed)
+            e_d, d_e_d = self._at("input_displacement", speed)
+            e_v, d_e_v = self._at("input_velocity", speed)
+            pencil = s * np.eye(m) - dynamics
+            drive = e_d + e_v * s
+            transfer = np.linalg.solve(pencil, drive)  # R G
+            z = z - output @ transfer
+            # d(R G)/ds = -R R G + R E_v ;  d(R G)/dU = R F1 R G + R dG/dU
+            dz_ds = dz_ds - output @ (np.linalg.solve(pencil, e_v - transfer))
+            d_transfer = np.linalg.solve(pencil, d_dynamics @ transfer + d_e_d + d_e_v * s)
+            dz_du = dz_du - d_output @ transfer - output @ d_transfer
+        return z, dz_ds, dz_du
+
+    def characteristic(self, s: np.ndarray, speed: np.ndarray):
+        """``det Z`` and its derivatives in ``s`` and ``U``, per case."""
+        z, zs, zu = self.evaluate(s, speed)
+
+        def det(a):
+            return a[:, 0, 0] * a[:, 1, 1] - a[:, 0, 1] * a[:, 1, 0]
+
+        def ddet(a, da):
+            return (
+                da[:, 0, 0] * a[:, 1, 1]
+                + a[:, 0, 0] * da[:, 1, 1]
+                - da[:, 0, 1] * a[:, 1, 0]
+                - a[:, 0, 1] * da[:, 1, 0]
+            )
+
+        return det(z), ddet(z, zs), ddet(z, zu)
+
+    def static_stiffness(self, speed: np.ndarray) -> np.ndarray:
+        """``Z(0, U)`` (real), per case."""
+        return self.evaluate(np.zeros(len(speed)), speed)[0].real

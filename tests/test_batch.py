@@ -1,0 +1,127 @@
+"""Batched RK4: every trajectory of a batch is the single-trajectory RK4 run, reductions included."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from aeroharvest import AeroelasticSystem, ParameterError
+from aeroharvest.analysis.simulate import state_bounds
+from aeroharvest.integrators import integrate
+from aeroharvest.integrators.batch import integrate_batch
+from aeroharvest.integrators.kernels import NON_FINITE, OUT_OF_BOUNDS, STATUS_MESSAGES, SUCCESS
+
+DT = 0.02
+STEPS = 2000
+WINDOW = 500
+
+
+def _with(case, *, kappa=None, delta=None):
+    if kappa is not None:
+        case = dataclasses.replace(case, harvester=dataclasses.replace(case.harvester, kappa=kappa))
+    if delta is not None:
+        case = dataclasses.replace(case, structure=dataclasses.replace(case.structure, delta=delta))
+    return case
+
+
+def _problems(cases_and_speeds):
+    matrices, cubics, starts = [], [], []
+    for case, speed in cases_and_speeds:
+        system = AeroelasticSystem(case)
+        matrices.append(system.state_matrix(speed))
+        cubics.append(system.cubic_vector())
+        starts.append(system.initial_state())
+    return np.array(matrices), np.array(cubics), np.array(starts)
+
+
+def _single(matrix, cubic, y0, *, dt, n_steps, bound):
+    return integrate(matrix, cubic, 0, y0, t_end=n_steps * dt, method="rk4", dt=dt, bound=bound)
+
+
+# Below flutter (decay), above it (limit cycle) and far above; weak, nominal and strong coupling.
+# block=4 on 9 trajectories: full blocks, a partial one, and more blocks than threads.
+def test_each_trajectory_is_the_single_trajectory_run(seed_qs):
+    bound = state_bounds(seed_qs)
+    setups = [
+        (_with(seed_qs, kappa=kappa), speed)
+        for kappa in (2e-6, 5e-6, 1e-5)
+        for speed in (1.5, 2.1, 2.5)
+    ]
+    matrices, cubics, starts = _problems(setups)
+    batch = integrate_batch(
+        matrices, cubics, starts, dt=DT, n_steps=STEPS, window=WINDOW, bound=bound, block=4
+    )
+    assert batch.success.all()
+    assert np.all(batch.steps == STEPS)
+    for t in range(len(setups)):
+        run = _single(matrices[t], cubics[t], starts[t], dt=DT, n_steps=STEPS, bound=bound)
+        assert run.success
+        scale = np.max(np.abs(run.y), axis=0)
+        assert np.all(
+            np.abs(batch.final_state[t] - run.y[-1]) <= 1e-12 * np.abs(run.y[-1]) + 1e-14 * scale
+        )
+        tail = run.y[-WINDOW:]
+        np.testing.assert_allclose(batch.mean_square[t], np.mean(tail**2, axis=0), rtol=1e-12)
+        np.testing.assert_allclose(batch.max_abs[t], np.max(np.abs(tail), axis=0), rtol=1e-12)
+
+
+def test_shared_inputs_broadcast_and_whole_run_window(seed_qs):
+    system = AeroelasticSystem(seed_qs)
+    speeds = np.array([1.8, 2.2])
+    matrices = system.state_matrices(speeds)
+    batch = integrate_batch(
+        matrices, system.cubic_vector(), system.initial_state(), dt=0.05, n_steps=400, window=400
+    )
+    for t in range(len(speeds)):
+        run = _single(
+            matrices[t],
+            system.cubic_vector(),
+            system.initial_state(),
+            dt=0.05,
+            n_steps=400,
+            bound=None,
+        )
+        np.testing.assert_allclose(batch.final_state[t], run.y[-1], rtol=1e-12)
+        np.testing.assert_allclose(
+            batch.mean_square[t], np.mean(run.y[1:] ** 2, axis=0), rtol=1e-12
+        )
+
+
+# Linear (delta = 0) far above flutter passes the bound; strong softening without a bound blows up
+# to inf/nan. A trajectory that completes shares each batch.
+@pytest.mark.parametrize(
+    "delta,speed,bound,expected",
+    [
+        (0.0, 3.5, np.array([50.0, 50.0, np.inf, np.inf, np.inf]), OUT_OF_BOUNDS),
+        (-1e6, 0.5, None, NON_FINITE),
+    ],
+    ids=["out-of-bounds", "non-finite"],
+)
+def test_stopped_runs_keep_their_status_and_last_state(seed_qs, delta, speed, bound, expected):
+    setups = [(_with(seed_qs, delta=delta), speed), (seed_qs, 2.1)]
+    matrices, cubics, starts = _problems(setups)
+    dt, n_steps = 0.5, 600
+    batch = integrate_batch(
+        matrices, cubics, starts, dt=dt, n_steps=n_steps, window=100, bound=bound, block=1
+    )
+    assert list(batch.status) == [expected, SUCCESS]
+    for t in range(len(setups)):
+        run = _single(matrices[t], cubics[t], starts[t], dt=dt, n_steps=n_steps, bound=bound)
+        assert run.status == batch.status[t]
+        assert batch.steps[t] == run.steps
+        np.testing.assert_array_equal(batch.final_state[t], run.y[-1])
+    assert np.isnan(batch.mean_square[0]).all() and np.isnan(batch.max_abs[0]).all()
+    assert np.isfinite(batch.mean_square[1]).all()
+    assert batch.messages()[0] == STATUS_MESSAGES[expected]
+
+
+def test_invalid_options_are_refused(seed_qs):
+    system = AeroelasticSystem(seed_qs)
+    matrices = system.state_matrices(np.array([1.0, 2.0]))
+    g, y0 = system.cubic_vector(), system.initial_state()
+    with pytest.raises(ParameterError, match="window"):
+        integrate_batch(matrices, g, y0, dt=0.1, n_steps=10, window=11)
+    with pytest.raises(ParameterError, match="y0s has shape"):
+        integrate_batch(matrices, g, np.zeros((3, 5)), dt=0.1, n_steps=10, window=5)
+    with pytest.raises(ParameterError, match="matrices has shape"):
+        integrate_batch(np.zeros((2, 5, 4)), g, y0, dt=0.1, n_steps=10, window=5)
