@@ -107,3 +107,25 @@ def test_search_json_keys():
     data = json.loads(result.output)
     assert data["nonlinear_flutter_speed"] > data["hopf_speed"] > 0
     assert data["settings"]["t_end"] == 500 and data["settings"]["signal"] == "h"
+
+
+def test_eigenvalues_command_writes_modes_and_plot_reads_them(tmp_path):
+    out = tmp_path / "eig.nc"
+    result = run("eigenvalues", "seed-quasi-steady", "--speeds", "0.1:2.5:25", "--out", str(out))
+    assert result.exit_code == 0, result.output
+    data = xr.load_dataset(out)
+    assert data.sizes == {"speed": 25, "mode": 5}
+    # the flutter mode crosses zero damping between the grid speeds around the Hopf speed
+    crossing = (data["growth_rate"].max("mode") > 0).values
+    hopf = flutter("seed-quasi-steady").speed
+    assert not crossing[data["speed"].values < hopf].any()
+    assert crossing[data["speed"].values > hopf].all()
+    plotted = run("plot", str(out))
+    assert plotted.exit_code == 0 and (tmp_path / "eig.png").exists()
+
+
+def test_plot_of_a_file_it_cannot_draw_is_a_clear_error(tmp_path):
+    path = tmp_path / "x.nc"
+    xr.Dataset({"a": ("t", [1.0, 2.0])}).to_netcdf(path)
+    result = run("plot", str(path))
+    assert result.exit_code == 2 and "cannot plot" in result.output

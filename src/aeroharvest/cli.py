@@ -125,6 +125,47 @@ def flutter(case, assignments, no_harvester, max_speed, as_json) -> None:
 
 @main.command()
 @case_options
+@click.option(
+    "--speeds",
+    default="0.05:3:300",
+    show_default=True,
+    metavar="START:STOP:N",
+    help="Speeds U/(omega_h b) (inclusive), or a,b,c.",
+)
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Write the modes to FILE.nc (draw with `aeroharvest plot`).",
+)
+@click.option("--json", "as_json", is_flag=True, help="Print growth rates and frequencies as JSON.")
+@user_errors
+def eigenvalues(case, assignments, no_harvester, speeds, out, as_json) -> None:
+    """Eigenvalues of A(U) against speed, mode by mode (root locus, V-g-f)."""
+    from aeroharvest.analysis.stability import eigenvalue_sweep
+    from aeroharvest.storage import write_dataset
+    from aeroharvest.sweep import parse_range
+
+    result = eigenvalue_sweep(resolve_case(case, assignments, no_harvester), parse_range(speeds))
+    if out is not None:
+        write_dataset(result.to_xarray(), out)
+        click.echo(f"wrote {out}", err=as_json)
+    if as_json:
+        _echo_json(
+            {
+                "speed": result.speeds.tolist(),
+                "growth_rate": result.growth_rate.tolist(),
+                "frequency": result.frequency.tolist(),
+            }
+        )
+    elif out is None:
+        for u, row in zip(result.speeds, result.eigenvalues, strict=True):
+            modes = "  ".join(f"{z.real:+.5f}{z.imag:+.5f}j" for z in row)
+            click.echo(f"U = {u:.5g}: {modes}")
+
+
+@main.command()
+@case_options
 @click.option("--speed", type=float, required=True, help="Speed U/(omega_h b).")
 @click.option("--t-end", type=float, default=200.0, show_default=True, help="End time (omega_h t).")
 @click.option(

@@ -124,6 +124,20 @@ def plot_dataset(data, path: str | Path) -> Path:
             fontsize=10,
         )
         return _save(fig, path)
+    if kind == "eigenvalues":
+        fig, axes = plt.subplots(2, 1, figsize=(6, 6), sharex=True)
+        speed = data["speed"].values
+        for mode in data["mode"].values:
+            axes[0].plot(speed, data["damping_ratio"].sel(mode=mode).values, lw=1)
+            axes[1].plot(speed, data["frequency"].sel(mode=mode).values, lw=1)
+        axes[0].axhline(0.0, color="k", lw=0.6)
+        axes[0].set_ylabel(r"damping ratio $-\mathrm{Re}\,s/|s|$")
+        axes[1].set_ylabel(r"frequency $\omega/\omega_h$")
+        axes[1].set_xlabel(label("speed"))
+        for ax in axes:
+            ax.grid(alpha=0.3)
+        fig.suptitle("V-g-f: modes of A(U)", fontsize=10)
+        return _save(fig, path)
     if kind == "sweep":
         varied = json.loads(data.attrs["varied"])
         numeric = [
