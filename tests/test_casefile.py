@@ -124,3 +124,22 @@ def test_bad_overrides_say_what_is_wrong(assignment, words):
         with_overrides(load_case("seed-quasi-steady"), [assignment])
     for word in words:
         assert word in str(info.value)
+
+
+def test_custom_wagner_coefficients_survive_the_case_file(tmp_path):
+    import dataclasses
+
+    from aeroharvest import WagnerApproximation, flutter, load_case
+
+    base = load_case("seed-unsteady")
+    custom = dataclasses.replace(
+        base,
+        aero=dataclasses.replace(
+            base.aero, wagner=WagnerApproximation(A1=0.2, b1=0.1, A2=0.3, b2=0.5)
+        ),
+    )
+    again = load_case(_write(tmp_path, to_toml(custom)))
+    assert again.aero.wagner == custom.aero.wagner
+    assert flutter(again).speed == flutter(custom).speed != flutter(base).speed
+    with pytest.raises(ParameterError, match="wagner_A1 applies only"):
+        with_overrides(load_case("seed-quasi-steady"), ["aero.wagner_A1=0.2"])

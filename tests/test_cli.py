@@ -129,3 +129,63 @@ def test_plot_of_a_file_it_cannot_draw_is_a_clear_error(tmp_path):
     xr.Dataset({"a": ("t", [1.0, 2.0])}).to_netcdf(path)
     result = run("plot", str(path))
     assert result.exit_code == 2 and "cannot plot" in result.output
+
+
+@pytest.mark.parametrize(
+    "args,words",
+    [
+        (["eigenvalues", "seed-quasi-steady", "--speeds", "nan,1"], ["speed", "finite"]),
+        (
+            [
+                "sweep",
+                "seed-quasi-steady",
+                "--vary",
+                "harvester.kappa=1e-6:2e-6:3",
+                "--batch-size",
+                "0",
+                "--out",
+                "x.nc",
+            ],
+            ["batch_size", ">= 1"],
+        ),
+        (
+            [
+                "sweep",
+                "seed-quasi-steady",
+                "--vary",
+                "harvester.kappa=1e-6:2e-6:3",
+                "--workers",
+                "-1",
+                "--out",
+                "x.nc",
+            ],
+            ["workers", ">= 1"],
+        ),
+        (
+            [
+                "sweep",
+                "seed-quasi-steady",
+                "--vary",
+                "aero.extra_pitch_damping=0,1",
+                "--out",
+                "x.nc",
+            ],
+            ["not a numeric case key"],
+        ),
+        (
+            ["simulate", "seed-quasi-steady", "--speed", "1", "--method", "rkf45", "--dt", "-1"],
+            ["dt", "> 0"],
+        ),
+        (
+            ["lco", "seed-quasi-steady", "--speed", "2.1", "--method", "rk4", "--rtol", "1e-6"],
+            ["rtol"],
+        ),
+    ],
+)
+def test_more_user_mistakes_are_one_line_errors(args, words, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    result = run(*args)
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output
+    for word in words:
+        assert word in result.output

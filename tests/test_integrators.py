@@ -102,15 +102,9 @@ def test_unbounded_linear_growth_stops_with_status_and_keeps_data(seed_qs):
         seed_qs, structure=dataclasses.replace(seed_qs.structure, delta=0.0)
     )
     for method in ("rk4", "rkf45", "dop853"):
+        options = {"dt": 0.05} if method == "rk4" else {"rtol": 1e-8, "atol": 1e-10}
         run = simulate(
-            linear,
-            speed=3.5,
-            t_end=5000.0,
-            method=method,
-            dt=0.05 if method == "rk4" else None,
-            rtol=1e-8,
-            atol=1e-10,
-            displacement_bound=50.0,
+            linear, speed=3.5, t_end=5000.0, method=method, displacement_bound=50.0, **options
         )
         assert run.status == "out-of-bounds", method
         assert run.t[-1] < 5000.0
@@ -132,3 +126,36 @@ def test_rk4_needs_whole_steps(seed_qs):
 
     with pytest.raises(ParameterError, match="whole number of steps"):
         simulate(seed_qs, speed=1.0, t_end=1.0, dt=0.3)
+
+
+def test_save_every_keeps_the_last_step_and_the_end_time(seed_qs):
+    run = simulate(seed_qs, speed=2.1, t_end=10.0, dt=0.02, save_every=7)
+    assert run.t[-1] == pytest.approx(10.0) and run.status == "completed"
+    full = simulate(seed_qs, speed=2.1, t_end=10.0, dt=0.02)
+    np.testing.assert_array_equal(run.y[-1], full.y[-1])
+    np.testing.assert_array_equal(run.y[1], full.y[7])
+
+
+@pytest.mark.parametrize(
+    "options,words",
+    [
+        ({"method": "rk4", "rtol": 1e-6}, ["rtol", "does not apply", "rk4"]),
+        ({"method": "rkf45", "save_every": 3}, ["save_every", "rk4"]),
+        ({"method": "rkf45", "dt": -1.0}, ["dt", "> 0"]),
+        ({"method": "rk4", "displacement_bound": -1.0}, ["displacement_bound", "> 0"]),
+        ({"method": "euler"}, ["method", "rk4", "rkf45", "dop853"]),
+    ],
+)
+def test_options_that_do_not_apply_or_are_out_of_range_are_errors(seed_qs, options, words):
+    from aeroharvest import ParameterError
+
+    with pytest.raises(ParameterError) as info:
+        simulate(seed_qs, speed=1.0, t_end=1.0, **options)
+    for word in words:
+        assert word in str(info.value)
+
+
+def test_results_are_read_only(seed_qs):
+    run = simulate(seed_qs, speed=1.0, t_end=1.0)
+    with pytest.raises(ValueError):
+        run.y[0, 0] = 1.0

@@ -161,3 +161,55 @@ def test_not_settled_says_why(seed_qs):
     )
     assert result.status == "not-settled"
     assert "max_time" in result.message
+
+
+def test_zero_coupling_gives_the_cycle_without_harvester(seed_qs):
+    from aeroharvest import Harvester
+
+    uncoupled = dataclasses.replace(
+        seed_qs, harvester=Harvester(kappa=0.0, lam=0.48e9, eta=3.66e-9)
+    )
+    with_circuit = limit_cycle(uncoupled, speed=2.1)
+    bare = limit_cycle(without_harvester(seed_qs), speed=2.1)
+    assert with_circuit.power["P_e"] == 0.0
+    assert with_circuit.period == pytest.approx(bare.period, rel=1e-9)
+    for name in ("P_h", "P_alpha"):
+        assert with_circuit.power[name] == pytest.approx(bare.power[name], rel=1e-8)
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=12, deadline=None, derandomize=True)
+@given(fraction=st.floats(0.02, 0.9), delta=st.floats(1.0, 40.0), kappa=st.floats(0.0, 1e-5))
+def test_mean_powers_are_never_negative_and_balance_the_aerodynamic_work(fraction, delta, kappa):
+    # Speeds between the Hopf and the static divergence speed: past divergence, pitch (which has
+    # no hardening) runs away and there is no cycle.
+    from aeroharvest import Harvester, presets
+
+    base = presets.seed_quasi_steady()
+    case = dataclasses.replace(
+        base,
+        structure=dataclasses.replace(base.structure, delta=delta),
+        harvester=Harvester(kappa=kappa, lam=0.48e9, eta=3.66e-9),
+    )
+    linear = linear_flutter(case)
+    speed = linear.speed + fraction * (linear.divergence_speed - linear.speed)
+    result = limit_cycle(case, speed=speed)
+    assert result.status == "limit-cycle"
+    assert all(value >= 0 for value in result.power.values())
+    assert abs(result.energy_residual) < 1e-6
+
+
+def test_energy_residual_is_scaled_by_the_power_flow_not_its_net(request):
+    # No damping, no harvester: nothing is dissipated and the net aerodynamic power of a cycle
+    # is ~0, yet the residual must stay small, not 1.
+    from aeroharvest import presets
+
+    base = presets.lee_price_wong_1999()
+    case = dataclasses.replace(base, structure=dataclasses.replace(base.structure, delta=10.0))
+    result = limit_cycle(case, speed=1.02 * linear_flutter(case).speed)
+    assert result.status == "limit-cycle"
+    assert result.power == {"P_h": 0.0, "P_alpha": 0.0}
+    assert abs(result.energy_residual) < 1e-6

@@ -34,3 +34,15 @@ def test_search_that_fires_at_the_start_says_so(seed_qs):
     result = nonlinear_flutter_search(seed_qs, SearchSettings(tolerance=0.5, start_speed=1.0))
     assert result.status == "fired-at-start" and result.speed is None
     assert "start_speed" in result.message
+
+
+def test_reported_speed_has_the_defining_property(seed_qs):
+    settings = SearchSettings(t_end=500.0)
+    result = nonlinear_flutter_search(seed_qs, settings)
+    at = [e for e in result.evaluations if e.speed == result.speed]
+    assert at and at[0].objective <= 0.0
+    below = [e for e in result.evaluations if e.speed < result.speed]
+    nearest = max(below, key=lambda e: e.speed)
+    assert nearest.objective > 0.0 and result.speed - nearest.speed <= settings.speed_tol
+    # and every speed tried below the bracket failed the criterion
+    assert all(e.objective > 0 for e in below)

@@ -4,7 +4,8 @@ Schema (all dimensionless, ``../shared/docs/model.md``)::
 
     [structure]  beta, x_alpha, r_alpha, gamma, zeta_h = 0, zeta_alpha = 0, delta = 0
     [aero]       model = "quasi-steady" | "unsteady", mu, a,
-                 chord = 2 and extra_pitch_damping = true (quasi-steady only: c/b, Eq. (2)'s last term)
+                 chord = 2 and extra_pitch_damping = true (quasi-steady only: c/b, Eq. (2)'s last term),
+                 wagner_A1, wagner_b1, wagner_A2, wagner_b2 (unsteady only; default R.T. Jones')
     [harvester]  kappa, lam, eta                 (section absent: the 2-DOF section)
     [initial]    h, alpha, h_dot, alpha_dot, x1, x2 (unsteady only), v (harvester only); default 0
 
@@ -25,6 +26,7 @@ from aeroharvest.model import (
     QuasiSteadyAerodynamics,
     Structure,
     UnsteadyAerodynamics,
+    WagnerApproximation,
 )
 from aeroharvest.presets import PRESETS, preset
 from aeroharvest.validation import ParameterError, check_choice
@@ -41,11 +43,25 @@ SCHEMA: dict[str, dict[str, bool]] = {
         "zeta_alpha": False,
         "delta": False,
     },
-    "aero": {"model": True, "mu": True, "a": True, "chord": False, "extra_pitch_damping": False},
+    "aero": {
+        "model": True,
+        "mu": True,
+        "a": True,
+        "chord": False,
+        "extra_pitch_damping": False,
+        "wagner_A1": False,
+        "wagner_b1": False,
+        "wagner_A2": False,
+        "wagner_b2": False,
+    },
     "harvester": {"kappa": True, "lam": True, "eta": True},
     "initial": {name: False for name in InitialConditions.labels()},
 }
 TOP_LEVEL = ("name",)
+QUASI_STEADY_ONLY = ("chord", "extra_pitch_damping")
+UNSTEADY_ONLY = ("wagner_A1", "wagner_b1", "wagner_A2", "wagner_b2")
+#: Keys that are not numbers, and so cannot be swept.
+NON_NUMERIC = ("aero.model", "aero.extra_pitch_damping")
 
 
 def _check_keys(section: str, table: object, source: str) -> dict:
@@ -80,16 +96,26 @@ def case_from_table(table: dict, source: str = "case") -> Case:
     structure = Structure(**_check_keys("structure", table["structure"], source))
     aero_table = dict(_check_keys("aero", table["aero"], source))
     model = check_choice("aero.model", aero_table.pop("model"), AERO_MODELS)
+    wagner = {
+        k.removeprefix("wagner_"): aero_table.pop(k)
+        for k in list(aero_table)
+        if k.startswith("wagner_")
+    }
     if model == "quasi-steady":
+        if wagner:
+            raise ParameterError(
+                f"{source}: aero.wagner_{next(iter(wagner))} applies only to aero.model = "
+                "'unsteady' (the quasi-steady model has no Wagner lag)"
+            )
         aero = QuasiSteadyAerodynamics(**aero_table)
     else:
-        for key in ("chord", "extra_pitch_damping"):
+        for key in QUASI_STEADY_ONLY:
             if key in aero_table:
                 raise ParameterError(
                     f"{source}: aero.{key} = {aero_table[key]!r} applies only to "
                     "aero.model = 'quasi-steady' (the unsteady model is Theodorsen's, c = 2b)"
                 )
-        aero = UnsteadyAerodynamics(**aero_table)
+        aero = UnsteadyAerodynamics(**aero_table, wagner=WagnerApproximation(**wagner))
     harvester = None
     if "harvester" in table:
         harvester = Harvester(**_check_keys("harvester", table["harvester"], source))
@@ -177,7 +203,7 @@ def with_overrides(
         explicit.add(target.strip())
     if "aero.model" in explicit and table["aero"]["model"] != case.aero.model_name:
         # Keys that belong to the old model only go with it, unless set explicitly.
-        for key in ("chord", "extra_pitch_damping"):
+        for key in QUASI_STEADY_ONLY + UNSTEADY_ONLY:
             if f"aero.{key}" not in explicit:
                 table["aero"].pop(key, None)
         for lag in ("x1", "x2"):

@@ -174,11 +174,9 @@ def eigenvalues(case, assignments, no_harvester, speeds, out, as_json) -> None:
 @click.option(
     "--dt", type=float, default=None, help="RK4 step (default 0.02); first step otherwise."
 )
-@click.option("--rtol", type=float, default=1e-9, show_default=True, help="Adaptive methods.")
-@click.option("--atol", type=float, default=1e-12, show_default=True, help="Adaptive methods.")
-@click.option(
-    "--save-every", type=int, default=1, show_default=True, help="RK4: keep every N-th step."
-)
+@click.option("--rtol", type=float, default=None, help="Adaptive methods (default 1e-9).")
+@click.option("--atol", type=float, default=None, help="Adaptive methods (default 1e-12).")
+@click.option("--save-every", type=int, default=None, help="RK4: keep every N-th step (default 1).")
 @click.option(
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
@@ -303,8 +301,8 @@ def search(
     "--method", type=click.Choice(["rk4", "rkf45", "dop853"]), default="rkf45", show_default=True
 )
 @click.option("--dt", type=float, default=None, help="RK4 step (default 0.01).")
-@click.option("--rtol", type=float, default=1e-10, show_default=True)
-@click.option("--atol", type=float, default=1e-12, show_default=True)
+@click.option("--rtol", type=float, default=None, help="Adaptive methods (default 1e-10).")
+@click.option("--atol", type=float, default=None, help="Adaptive methods (default 1e-12).")
 @click.option(
     "--max-time",
     type=float,
@@ -442,7 +440,10 @@ def sweep_command(
             raise ParameterError(
                 "--scheduler needs Dask: pip install 'aeroharvest[dask]'"
             ) from None
-        client = Client(scheduler)
+        try:
+            client = Client(scheduler, timeout=10)
+        except (OSError, TimeoutError) as exc:
+            raise ParameterError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
     data = sweep(
         resolve_case(case, assignments, no_harvester),
         vary,

@@ -5,11 +5,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+# Figures are built on matplotlib's object API and saved directly: no pyplot, no backend is chosen
+# or changed, so importing this module leaves a user's interactive session alone.
 
 LABELS = {
     "h": r"$\bar h$",
@@ -40,9 +40,7 @@ def plot_time_histories(
     panels: list[tuple[str, object]], variable: str, path: str | Path, title: str = ""
 ) -> Path:
     """One row per ``(caption, dataset)``: ``variable`` against time (a paper-style figure)."""
-    fig, axes = plt.subplots(
-        len(panels), 1, figsize=(7, 2.4 * len(panels)), sharex=True, squeeze=False
-    )
+    fig, axes = _figure(len(panels), 1, figsize=(7, 2.4 * len(panels)), sharex=True, squeeze=False)
     for ax, (caption, data) in zip(axes[:, 0], panels, strict=True):
         ax.plot(data["time"].values, data[variable].values, lw=0.6)
         ax.set_ylabel(label(variable))
@@ -66,7 +64,7 @@ def plot_lines(
     markers: bool = True,
 ) -> Path:
     """Several curves over one axis."""
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = _figure(figsize=(6, 4))
     for name, values in series.items():
         ax.plot(x, values, marker="o" if markers else None, ms=3, label=name)
     ax.set_xlabel(label(xlabel))
@@ -90,7 +88,7 @@ def plot_panels(
     logy: bool = False,
 ) -> Path:
     """Side-by-side panels, each with several curves over the same ``x``."""
-    fig, axes = plt.subplots(1, len(panels), figsize=(5 * len(panels), 3.8), squeeze=False)
+    fig, axes = _figure(1, len(panels), figsize=(5 * len(panels), 3.8), squeeze=False)
     for ax, (ylabel, series) in zip(axes[0], panels, strict=True):
         for name, values in series.items():
             ax.plot(x, values, marker="o", ms=3, label=name)
@@ -110,7 +108,7 @@ def plot_dataset(data, path: str | Path) -> Path:
     kind = data.attrs.get("analysis", "")
     if kind in ("time-history", "limit-cycle"):
         names = [n for n in ("h", "alpha", "h_dot", "v") if n in data]
-        fig, axes = plt.subplots(
+        fig, axes = _figure(
             len(names), 1, figsize=(7, 2.2 * len(names)), sharex=True, squeeze=False
         )
         for ax, name in zip(axes[:, 0], names, strict=True):
@@ -125,7 +123,7 @@ def plot_dataset(data, path: str | Path) -> Path:
         )
         return _save(fig, path)
     if kind == "eigenvalues":
-        fig, axes = plt.subplots(2, 1, figsize=(6, 6), sharex=True)
+        fig, axes = _figure(2, 1, figsize=(6, 6), sharex=True)
         speed = data["speed"].values
         for mode in data["mode"].values:
             axes[0].plot(speed, data["damping_ratio"].sel(mode=mode).values, lw=1)
@@ -146,7 +144,7 @@ def plot_dataset(data, path: str | Path) -> Path:
             if data[n].dtype.kind == "f" and np.isfinite(data[n].values).any()
         ]
         first = varied[0]
-        fig, axes = plt.subplots(
+        fig, axes = _figure(
             len(numeric), 1, figsize=(6, 2.4 * len(numeric)), sharex=True, squeeze=False
         )
         for ax, name in zip(axes[:, 0], numeric, strict=True):
@@ -183,5 +181,9 @@ def _save(fig, path: str | Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
+
+
+def _figure(rows: int = 1, cols: int = 1, *, figsize, **options):
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(rows, cols, **options)

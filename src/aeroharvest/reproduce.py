@@ -34,7 +34,8 @@ from pathlib import Path
 import numpy as np
 
 from aeroharvest.analysis.limit_cycle import limit_cycle
-from aeroharvest.analysis.peaks import hermite_quadrature_points, peaks
+from aeroharvest.analysis.peaks import peaks
+from aeroharvest.analysis.power import exact_window, mean_powers
 from aeroharvest.analysis.search import SearchSettings, nonlinear_flutter_search
 from aeroharvest.analysis.simulate import simulate
 from aeroharvest.analysis.stability import linear_flutter
@@ -119,20 +120,14 @@ def window_power(case: Case, speed: float, t_end: float, dt: float, cycles: int)
             "amp_v": np.nan,
         }
     start, stop = found.times[-cycles - 1], found.times[-1]
-    keep = (run.t >= start) & (run.t <= stop)
-    weights, states = hermite_quadrature_points(run.t[keep], run.y[keep], run.derivative[keep])
-    span = weights.sum()
-    st = case.structure
-    out["P_h"] = float(st.zeta_h * weights @ states[:, 2] ** 2 / span)
-    out["P_alpha"] = float(st.zeta_alpha * weights @ states[:, 3] ** 2 / span)
-    out["P_e"] = (
-        float(weights @ states[:, -1] ** 2 / span / case.harvester.lam)
+    t, y, dy = exact_window(case, speed, run.t, run.y, run.derivative, start, stop)
+    out |= {"P_e": np.nan} | mean_powers(case, t, y, dy)
+    out["amp_h_dot"] = float(0.5 * np.ptp(run["h_dot"][(run.t >= start) & (run.t <= stop)]))
+    out["amp_v"] = (
+        float(0.5 * np.ptp(run["v"][(run.t >= start) & (run.t <= stop)]))
         if case.harvester is not None
         else np.nan
     )
-    window = run.y[keep]
-    out["amp_h_dot"] = float(0.5 * np.ptp(window[:, 2]))
-    out["amp_v"] = float(0.5 * np.ptp(window[:, -1])) if case.harvester is not None else np.nan
     return out
 
 

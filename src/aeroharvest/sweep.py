@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from aeroharvest.casefile import SCHEMA, case_to_table, with_overrides
+from aeroharvest.casefile import NON_NUMERIC, SCHEMA, case_to_table, with_overrides
 from aeroharvest.model import Case
 from aeroharvest.validation import ParameterError, check_choice
 
@@ -272,8 +272,13 @@ def make_plan(
                 )
             continue
         section, _, name = key.partition(".")
-        if section not in SCHEMA or name not in SCHEMA[section] or key == "aero.model":
-            allowed = [f"{s}.{k}" for s, keys in SCHEMA.items() for k in keys if k != "model"]
+        if section not in SCHEMA or name not in SCHEMA[section] or key in NON_NUMERIC:
+            allowed = [
+                f"{s}.{k}"
+                for s, keys in SCHEMA.items()
+                for k in keys
+                if f"{s}.{k}" not in NON_NUMERIC
+            ]
             raise ParameterError(
                 f"vary key {key!r} is not a numeric case key; allowed are "
                 f"{', '.join(allowed)} and speed"
@@ -355,6 +360,11 @@ def sweep(
         Show a progress bar (points done, time left), or a callable ``(done, total)``.
     """
     plan = make_plan(case, vary, quantity, settings)
+    for name, value in (("workers", workers), ("batch_size", batch_size)):
+        if value is not None and (
+            isinstance(value, bool) or not isinstance(value, int) or value < 1
+        ):
+            raise ParameterError(f"{name} = {value!r} is out of range: a whole number >= 1")
     path = None if store is None else Path(store)
     if path is not None and path.suffix != ".nc":
         raise ParameterError(f"store {str(path)!r}: the file must end in .nc")

@@ -24,16 +24,12 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from aeroharvest.analysis.peaks import (
-    hermite_quadrature_points,
-    interpolate_state,
-    peaks,
-    troughs,
-)
+from aeroharvest.analysis.peaks import interpolate_state, peaks, troughs
+from aeroharvest.analysis.power import aerodynamic_power, mean_powers
 from aeroharvest.analysis.simulate import state_bounds
 from aeroharvest.analysis.stability import eigenvalues
 from aeroharvest.integrators import integrate
-from aeroharvest.integrators.kernels import SUCCESS
+from aeroharvest.integrators.kernels import MAX_STEPS, STEP_TOO_SMALL, SUCCESS
 from aeroharvest.model import AeroelasticSystem, Case
 from aeroharvest.validation import ParameterError, check_choice, check_range
 
@@ -47,7 +43,8 @@ class CycleSettings:
     Parameters
     ----------
     method, dt, rtol, atol
-        Integrator (``"rkf45"``, ``"rk4"`` with step ``dt``, or ``"dop853"``) and its tolerances.
+        Integrator: ``"rkf45"`` (default) or ``"dop853"`` with ``rtol``, ``atol`` (default 1e-10,
+        1e-12), or ``"rk4"`` with step ``dt`` (default 0.01).
     signal
         State whose peaks decide settling and define the Poincare section.
     settle_rtol, settle_cycles
@@ -68,8 +65,8 @@ class CycleSettings:
 
     method: str = "rkf45"
     dt: float | None = None
-    rtol: float = 1e-10
-    atol: float = 1e-12
+    rtol: float | None = None
+    atol: float | None = None
     signal: str = "h"
     settle_rtol: float = 1e-6
     settle_cycles: int = 5
@@ -84,14 +81,41 @@ class CycleSettings:
 
     def __post_init__(self) -> None:
         check_choice("lco.method", self.method, ("rk4", "rkf45", "dop853"))
+        set_ = object.__setattr__
         if self.method == "rk4":
-            if self.dt is None:
-                object.__setattr__(self, "dt", 0.01)
-            check_range("lco.dt", self.dt, above=0.0)
-        check_range("lco.rtol", self.rtol, above=0.0)
-        check_range("lco.atol", self.atol, above=0.0)
+            set_(self, "dt", 0.01 if self.dt is None else check_range("lco.dt", self.dt, above=0.0))
+            for name in ("rtol", "atol"):
+                if getattr(self, name) is not None:
+                    raise ParameterError(
+                        f"lco.{name} = {getattr(self, name)!r} does not apply to "
+                        "lco.method = 'rk4' (it sets the adaptive methods)"
+                    )
+        else:
+            if self.dt is not None:
+                raise ParameterError(f"lco.dt = {self.dt!r} applies to lco.method = 'rk4' only")
+            set_(
+                self,
+                "rtol",
+                1e-10 if self.rtol is None else check_range("lco.rtol", self.rtol, above=0.0),
+            )
+            set_(
+                self,
+                "atol",
+                1e-12 if self.atol is None else check_range("lco.atol", self.atol, above=0.0),
+            )
         check_range("lco.settle_rtol", self.settle_rtol, above=0.0, below=1.0)
+        for name in ("settle_cycles", "steps_per_cycle"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ParameterError(f"lco.{name} = {value!r} must be a whole number")
         check_range("lco.settle_cycles", self.settle_cycles, at_least=2)
+        if not isinstance(self.shooting, bool):
+            raise ParameterError(f"lco.shooting = {self.shooting!r} must be true or false")
+        if isinstance(self.displacement_bound, bool) or not self.displacement_bound > 0:
+            raise ParameterError(
+                f"lco.displacement_bound = {self.displacement_bound!r} is out "
+                "of range: allowed is > 0"
+            )
         check_range("lco.shoot_from", self.shoot_from, above=0.0, below=1.0)
         check_range("lco.chunk", self.chunk, above=0.0)
         check_range("lco.max_time", self.max_time, at_least=self.chunk)
@@ -188,41 +212,40 @@ class _Problem:
         self.system = AeroelasticSystem(case)
         self.matrix = self.system.state_matrix(speed)
         self.cubic = self.system.cubic_vector()
+        self.cubic_index = self.system.cubic_index
         self.settings = settings
         self.bounds = state_bounds(case, settings.displacement_bound)
 
     def rhs(self, y: np.ndarray) -> np.ndarray:
-        return y @ self.matrix.T + np.multiply.outer(y[..., 0] ** 3, self.cubic)
+        return y @ self.matrix.T + np.multiply.outer(y[..., self.cubic_index] ** 3, self.cubic)
 
     def run(self, y0: np.ndarray, t_end: float, *, exact_end: bool = False):
         s = self.settings
-        dt = s.dt
-        max_step = None
         if s.method == "rk4":
-            steps = max(1, int(round(t_end / dt)))
-            if exact_end:
-                dt = t_end / steps
-            else:
-                t_end = steps * dt
-        elif exact_end:  # a cycle: fine enough for the quadrature between steps
-            max_step = t_end / s.steps_per_cycle
+            steps = max(1, int(round(t_end / s.dt)))
+            dt = t_end / steps if exact_end else s.dt
+            options = {"dt": dt}
+            t_end = steps * dt
+        else:
+            options = {"rtol": s.rtol, "atol": s.atol}
+            if exact_end:  # a cycle: fine enough for the quadrature between steps
+                options["max_step"] = t_end / s.steps_per_cycle
         return integrate(
             self.matrix,
             self.cubic,
-            0,
+            self.cubic_index,
             y0,
             t_end=t_end,
             method=s.method,
-            dt=dt,
-            rtol=s.rtol,
-            atol=s.atol,
             bound=self.bounds,
-            max_step=max_step,
+            **options,
         )
 
 
 def _log_rate(times: np.ndarray, values: np.ndarray) -> float | None:
-    keep = np.abs(values) > 0
+    """Exponential rate fitted to peak heights, ignoring peaks decayed to integration noise."""
+    size = np.abs(values)
+    keep = size > 1e-9 * size.max() if size.size else size > 0
     if keep.sum() < 3:
         return None
     slope, _ = np.polyfit(times[keep], np.log(np.abs(values[keep])), 1)
@@ -259,7 +282,8 @@ def _shoot(
         jac[:n, :n] = (monodromy - np.eye(n)) * (scale[None, :] / scale[:, None])
         jac[:n, n] = f_end / scale
         row = problem.matrix[index].copy()
-        row[0] += 3.0 * problem.cubic[index] * y0[0] ** 2
+        k = problem.cubic_index
+        row[k] += 3.0 * problem.cubic[index] * y0[k] ** 2
         jac[n, :n] = row * scale / scale[index]
         if residual_norm < tol:
             break
@@ -282,32 +306,16 @@ def _cycle_result(
 ) -> LimitCycle:
     cycle = problem.run(y0, period, exact_end=True)
     t, y, dy = cycle.t, cycle.y, cycle.derivative
+    for array in (t, y, dy):
+        array.setflags(write=False)
     labels = case.state_labels
     amplitude = {}
     for i, label in enumerate(labels):
         highs = np.concatenate([y[:, i], peaks(t, y[:, i], dy[:, i]).values])
         lows = np.concatenate([y[:, i], troughs(t, y[:, i], dy[:, i]).values])
         amplitude[label] = float(0.5 * (highs.max() - lows.min()))
-    weights, states = hermite_quadrature_points(t, y, dy)
-    structure = case.structure
-    power = {
-        "P_h": float(structure.zeta_h * weights @ states[:, 2] ** 2 / period),
-        "P_alpha": float(structure.zeta_alpha * weights @ states[:, 3] ** 2 / period),
-    }
-    if case.harvester is not None:
-        power["P_e"] = float(weights @ states[:, -1] ** 2 / case.harvester.lam / period)
-    # Power of the aerodynamic loads on the section, F . q'.
-    loads = case.aero.loads(speed)
-    rates = problem.rhs(states)
-    q, q_dot, q_ddot = states[:, 0:2], states[:, 2:4], rates[:, 2:4]
-    lag = states[:, 4 : 4 + loads.internal_state_count]
-    force = (
-        -q_ddot @ loads.mass.T
-        - q_dot @ loads.damping.T
-        - q @ loads.stiffness.T
-        + lag @ loads.output.T
-    )
-    aero_power = float(weights @ np.sum(force * q_dot, axis=1) / period)
+    power = mean_powers(case, t, y, dy)
+    aero_power, aero_scale = aerodynamic_power(case, speed, t, y, dy)
     dissipated = sum(power.values())
     scale = np.array([max(amplitude[label], 1e-300) for label in labels])
     return_residual = float(np.max(np.abs(y[-1] - y[0]) / scale))
@@ -330,7 +338,7 @@ def _cycle_result(
         amplitude=amplitude,
         power=power,
         aerodynamic_power=aero_power,
-        energy_residual=float((aero_power - dissipated) / aero_power) if aero_power else None,
+        energy_residual=float((aero_power - dissipated) / aero_scale) if aero_scale else None,
         return_residual=return_residual,
         floquet_multipliers=multipliers,
         settled_time=settled_time,
@@ -354,6 +362,9 @@ def limit_cycle(case: Case, *, speed: float, settings: CycleSettings | None = No
         )
     index = labels.index(settings.signal)
     values = eigenvalues(case, speed)
+    if speed == 0.0 and case.aero.state_labels:
+        # At rest the lag states have eigenvalue 0 exactly and carry no load: leave them out.
+        values = values[np.argsort(np.abs(values))[len(case.aero.state_labels) :]]
     growth = float(values.real.max())
     oscillatory = values[np.abs(values.imag) > 1e-9]
     period_guess = (
@@ -392,6 +403,12 @@ def limit_cycle(case: Case, *, speed: float, settings: CycleSettings | None = No
         peak_t.append(found.times + elapsed)
         peak_v.append(found.values)
         times, heights = np.concatenate(peak_t), np.concatenate(peak_v)
+        if run.status in (MAX_STEPS, STEP_TOO_SMALL):
+            return LimitCycle(
+                **base,
+                status="not-settled",
+                message=f"the integration stopped at t = {elapsed + run.t[-1]:.6g}: {run.message}",
+            )
         if run.status != SUCCESS:
             rate = _log_rate(times[-10:], heights[-10:])
             return LimitCycle(

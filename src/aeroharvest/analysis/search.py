@@ -74,6 +74,12 @@ class SearchSettings:
         check_range("search.speed_tol", self.speed_tol, above=0.0)
         check_choice("search.method", self.method, ("rk4", "rkf45", "dop853"))
         check_range("search.dt", self.dt, above=0.0)
+        check_range("search.rtol", self.rtol, above=0.0)
+        check_range("search.atol", self.atol, above=0.0)
+        if not isinstance(self.relative, bool):
+            raise ParameterError(f"search.relative = {self.relative!r} must be true or false")
+        if not isinstance(self.signal, str):
+            raise ParameterError(f"search.signal = {self.signal!r} must be a state label")
 
 
 @dataclass(frozen=True)
@@ -127,15 +133,11 @@ class NonlinearFlutter:
 
 def peak_objective(case: Case, speed: float, settings: SearchSettings) -> Evaluation:
     """Eq. (5) at one speed: simulate, take the last two peaks of the signal."""
-    run = simulate(
-        case,
-        speed=speed,
-        t_end=settings.t_end,
-        method=settings.method,
-        dt=settings.dt if settings.method == "rk4" else None,
-        rtol=settings.rtol,
-        atol=settings.atol,
-    )
+    if settings.method == "rk4":
+        options = {"dt": settings.dt}
+    else:
+        options = {"rtol": settings.rtol, "atol": settings.atol}
+    run = simulate(case, speed=speed, t_end=settings.t_end, method=settings.method, **options)
     if not run.success:
         return Evaluation(speed, np.inf, np.inf, np.nan, run.status)
     found = peaks(run.t, run[settings.signal], run.derivative[:, run.labels.index(settings.signal)])

@@ -23,10 +23,18 @@ STATUS_NAMES = {
 DISPLACEMENT_BOUND = 1e3
 
 
+def _check_bound(value: float) -> None:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+        raise ParameterError(
+            f"displacement_bound = {value!r} is out of range: allowed is > 0 (inf for no bound)"
+        )
+
+
 def state_bounds(case: Case, displacement_bound: float = DISPLACEMENT_BOUND) -> np.ndarray:
     """Per-state bounds: ``displacement_bound`` on ``h`` and ``alpha``, none on the rest."""
+    _check_bound(displacement_bound)
     bounds = np.full(len(case.state_labels), np.inf)
-    bounds[:2] = displacement_bound
+    bounds[[case.state_labels.index("h"), case.state_labels.index("alpha")]] = displacement_bound
     return bounds
 
 
@@ -88,29 +96,59 @@ def simulate(
     t_end: float = 200.0,
     dt: float | None = None,
     method: str = "rk4",
-    rtol: float = 1e-9,
-    atol: float = 1e-12,
-    save_every: int = 1,
+    rtol: float | None = None,
+    atol: float | None = None,
+    save_every: int | None = None,
     displacement_bound: float = DISPLACEMENT_BOUND,
     initial_state: np.ndarray | None = None,
 ) -> TimeHistory:
     """Integrate ``case`` at dimensionless speed ``U/(omega_h b)`` from its initial conditions.
 
+    Solves ``y' = A(U) y + g h^3`` (Eq. (3) of the seed paper, with the cubic plunge stiffness of
+    Eq. (1)) in dimensionless time ``tau = omega_h t``.
+
     Parameters
     ----------
+    speed
+        ``U / (omega_h b)``, >= 0.
+    t_end
+        End time, in ``tau``.
+    dt
+        RK4 step (default 0.02; must divide ``t_end``); for the adaptive methods the first step.
     method
-        ``"rk4"`` (fixed step ``dt``, default 0.02), ``"rkf45"`` (adaptive Fehlberg 4(5)) or
-        ``"dop853"`` (SciPy's, the independent reference).
+        ``"rk4"``, ``"rkf45"`` (adaptive Fehlberg 4(5)) or ``"dop853"`` (SciPy's, the reference).
     rtol, atol
-        Tolerances of the adaptive methods.
+        Tolerances of the adaptive methods (default 1e-9, 1e-12); not for RK4.
+    save_every
+        RK4 only: keep every ``save_every``-th step (and the last).
     displacement_bound
-        Largest ``|h|``, ``|alpha|`` before the run stops as unbounded.
+        Largest ``|h|``, ``|alpha|`` before the run stops as unbounded (> 0).
     initial_state
         Start here instead of the case's initial conditions (state order of ``case.state_labels``).
+
+    Returns
+    -------
+    TimeHistory
+        Samples with their derivatives, the labels, a status and the settings used. A run that
+        blows up keeps what it computed.
     """
     speed = check_range("speed", speed, at_least=0.0)
-    if method == "rk4" and dt is None:
-        dt = 0.02
+    _check_bound(displacement_bound)
+    options: dict = {"dt": dt}
+    if method == "rk4":
+        options["dt"] = 0.02 if dt is None else dt
+        options["save_every"] = save_every
+        for name, value in (("rtol", rtol), ("atol", atol)):
+            if value is not None:
+                raise ParameterError(
+                    f"{name} = {value!r} does not apply to method = 'rk4'; it "
+                    "applies to the adaptive methods"
+                )
+    else:
+        if save_every is not None:
+            raise ParameterError(f"save_every = {save_every!r} applies to method = 'rk4' only")
+        options["rtol"] = 1e-9 if rtol is None else rtol
+        options["atol"] = 1e-12 if atol is None else atol
     system = AeroelasticSystem(case)
     y0 = system.initial_state() if initial_state is None else np.asarray(initial_state, float)
     if y0.shape != (system.size,):
@@ -121,27 +159,23 @@ def simulate(
     run = integrate(
         system.state_matrix(speed),
         system.cubic_vector(),
-        0,
+        system.cubic_index,
         y0,
         t_end=t_end,
         method=method,
-        dt=dt,
-        rtol=rtol,
-        atol=atol,
-        save_every=save_every,
         bound=state_bounds(case, displacement_bound),
+        **options,
     )
     settings = {
         "t_end": t_end,
         "method": method,
-        "dt": dt,
-        "rtol": rtol,
-        "atol": atol,
-        "save_every": save_every,
         "displacement_bound": displacement_bound,
         "steps": run.steps,
         "rejected_steps": run.rejected_steps,
     }
+    settings |= {k: v for k, v in options.items() if v is not None}
+    for name in ("t", "y", "derivative"):
+        getattr(run, name).setflags(write=False)
     return TimeHistory(
         case=case,
         speed=speed,

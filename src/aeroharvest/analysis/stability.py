@@ -39,8 +39,24 @@ def _eigenvalues_of_stack(matrices: np.ndarray) -> np.ndarray:
         return SHIFT + 1.0 / mapped
 
 
+def _check_speeds(speeds) -> np.ndarray:
+    speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
+    bad = ~np.isfinite(speeds) | (speeds < 0)
+    if speeds.ndim != 1 or speeds.size == 0:
+        raise ParameterError("speeds must be a non-empty 1-D array")
+    if bad.any():
+        raise ParameterError(
+            f"speed = {speeds[bad][0]!r} is out of range: allowed is a finite number >= 0"
+        )
+    return speeds
+
+
 def eigenvalues(case: Case, speed: float) -> np.ndarray:
-    """Eigenvalues of ``A(U)`` at one dimensionless speed, sorted by frequency then growth rate."""
+    """Eigenvalues of ``A(U)`` at one dimensionless speed, sorted by frequency then growth rate.
+
+    Computed by shift-and-invert (module docstring), accurate for every load resistance.
+    """
+    speed = float(_check_speeds([speed])[0])
     values = _eigenvalues_of_stack(AeroelasticSystem(case).state_matrix(speed)[None])[0]
     return values[np.lexsort((values.real, values.imag))]
 
@@ -90,9 +106,7 @@ class EigenvalueSweep:
 
 def eigenvalue_sweep(case: Case, speeds: np.ndarray) -> EigenvalueSweep:
     """Eigenvalues of ``A(U)`` at every speed in ``speeds``, tracked by continuity."""
-    speeds = np.asarray(speeds, dtype=float)
-    if speeds.ndim != 1 or speeds.size == 0:
-        raise ParameterError("speeds must be a non-empty 1-D array")
+    speeds = _check_speeds(speeds)
     raw = _eigenvalues_of_stack(AeroelasticSystem(case).state_matrices(speeds))
     tracked = np.empty_like(raw)
     first = raw[0]

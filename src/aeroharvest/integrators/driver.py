@@ -96,12 +96,11 @@ def integrate(
     t_end: float,
     method: str = "rk4",
     dt: float | None = None,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
-    save_every: int = 1,
+    rtol: float | None = None,
+    atol: float | None = None,
+    save_every: int | None = None,
     bound: float | np.ndarray | None = None,
-    max_steps: int = 50_000_000,
-    first_step: float | None = None,
+    max_steps: int | None = None,
     max_step: float | None = None,
 ) -> Trajectory:
     """Integrate ``y' = A y + g y[index]^3`` from ``t = 0`` to ``t_end``.
@@ -114,21 +113,46 @@ def integrate(
     dt
         Step of RK4 (required there); for the adaptive methods, the first step (optional).
     rtol, atol
-        Tolerances of the adaptive methods.
+        Tolerances of the adaptive methods (default 1e-8, 1e-10); an error with RK4.
     save_every
-        RK4 only: keep every ``save_every``-th step.
+        RK4 only: keep every ``save_every``-th step (and the last).
     bound
-        Largest allowed ``|y_i|`` (scalar or per state); past it the run stops with a status.
+        Largest allowed ``|y_i|`` (scalar or per state, > 0); past it the run stops with a status.
+    max_steps
+        RKF45 only: the most steps before the run stops with a status (default 5e7).
+    max_step
+        Adaptive methods only: the largest step.
+
+    Returns
+    -------
+    Trajectory
+        Samples, derivatives, status and message. An option that does not apply to ``method`` is
+        an error, not silently ignored.
     """
     check_choice("method", method, METHODS)
     t_end = check_range("t_end", t_end, above=0.0)
     y0 = np.asarray(y0, dtype=float)
     bounds = _bound_vector(len(y0), bound)
+    if np.any(~(bounds > 0)):
+        raise ParameterError(f"bound = {bound!r} is out of range: allowed is > 0")
+
+    def refuse(name, value, applies):
+        if value is not None:
+            raise ParameterError(
+                f"{name} = {value!r} does not apply to method = {method!r}; it applies to {applies}"
+            )
+
     if method == "rk4":
+        refuse("rtol", rtol, "the adaptive methods")
+        refuse("atol", atol, "the adaptive methods")
+        refuse("max_steps", max_steps, "'rkf45'")
+        refuse("max_step", max_step, "the adaptive methods")
         if dt is None:
             raise ParameterError("dt is required with method = 'rk4'")
         check_range("dt", dt, above=0.0)
-        check_range("save_every", save_every, at_least=1)
+        every = 1 if save_every is None else save_every
+        if isinstance(every, bool) or not isinstance(every, int | np.integer) or every < 1:
+            raise ParameterError(f"save_every = {save_every!r}: a whole number >= 1 is required")
         return integrate_fixed_step(
             matrix,
             cubic,
@@ -137,14 +161,24 @@ def integrate(
             t_end=t_end,
             dt=dt,
             tableau=TABLEAUS["rk4"],
-            save_every=int(save_every),
+            save_every=int(every),
             bound=bounds,
         )
-    check_range("rtol", rtol, above=0.0)
-    check_range("atol", atol, above=0.0)
+    refuse("save_every", save_every, "'rk4'")
+    rtol = 1e-8 if rtol is None else check_range("rtol", rtol, above=0.0)
+    atol = 1e-10 if atol is None else check_range("atol", atol, above=0.0)
+    if dt is not None:
+        check_range("dt", dt, above=0.0, meaning="the first step of an adaptive method")
+    if max_step is not None:
+        check_range("max_step", max_step, above=0.0)
     if method == "rkf45":
         tab = TABLEAUS["rkf45"]
         h0 = dt if dt is not None else min(1e-2, t_end)
+        limit = (
+            50_000_000
+            if max_steps is None
+            else int(check_range("max_steps", max_steps, at_least=1))
+        )
         t, y, f, status, saved, rejected = kernels.integrate_adaptive(
             np.ascontiguousarray(matrix, dtype=float),
             np.ascontiguousarray(cubic, dtype=float),
@@ -156,12 +190,12 @@ def integrate(
             float(atol),
             float(h0),
             float(max_step if max_step is not None else np.inf),
-            int(max_steps),
+            limit,
             bounds,
             tab.matrix,
             tab.weights,
             tab.error_weights,
-            float(tab.error_order - 1),
+            float(tab.error_order),
         )
         return Trajectory(
             t=t[:saved],
@@ -173,6 +207,7 @@ def integrate(
             steps=saved - 1,
             rejected_steps=int(rejected),
         )
+    refuse("max_steps", max_steps, "'rkf45'")
     return _integrate_scipy(
         matrix,
         cubic,
@@ -182,7 +217,7 @@ def integrate(
         rtol=rtol,
         atol=atol,
         bounds=bounds,
-        first_step=first_step,
+        first_step=dt,
         max_step=max_step if max_step is not None else np.inf,
     )
 

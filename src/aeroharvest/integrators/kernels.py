@@ -85,12 +85,13 @@ def _check(y, bound):
 
 @_jit
 def integrate_fixed(matrix, cubic, index, y0, t0, dt, n_steps, save_every, bound, tab_a, tab_b):
-    """Fixed-step integration; saves ``t, y, f(y)`` every ``save_every`` steps (and at the start).
+    """Fixed-step integration; saves ``t, y, f(y)`` every ``save_every`` steps, at the start, at
+    the last step, and at the step where a run stops early.
 
     Returns ``(t, y, f, status, saved)``: only the first ``saved`` rows are meaningful.
     """
     n = y0.shape[0]
-    n_save = n_steps // save_every + 1
+    n_save = (n_steps + save_every - 1) // save_every + 2
     ts = np.empty(n_save)
     ys = np.empty((n_save, n))
     fs = np.empty((n_save, n))
@@ -114,7 +115,7 @@ def integrate_fixed(matrix, cubic, index, y0, t0, dt, n_steps, save_every, bound
             y[j] = y_new[j]
         rhs(matrix, cubic, index, y, f)
         status = _check(y, bound)
-        if step % save_every == 0 or status != SUCCESS:
+        if step % save_every == 0 or step == n_steps or status != SUCCESS:
             ts[saved] = t0 + step * dt
             ys[saved] = y
             fs[saved] = f
@@ -174,7 +175,7 @@ def integrate_adaptive(
     status = _check(y, bound)
     h = min(first_step, max_step, t_end - t0)
     min_step = 1e-12 * max(1.0, abs(t_end))
-    exponent = -1.0 / error_order
+    exponent = -1.0 / error_order  # the local error estimate is O(h^error_order)
     steps = 0
     while status == SUCCESS and t < t_end:
         if steps >= max_steps:

@@ -9,6 +9,7 @@ from aeroharvest.model.aerodynamics import (
     Aerodynamics,
     QuasiSteadyAerodynamics,
     UnsteadyAerodynamics,
+    WagnerApproximation,
 )
 from aeroharvest.model.harvester import Harvester
 from aeroharvest.model.structure import Structure
@@ -86,6 +87,8 @@ class Case:
         if isinstance(self.aero, QuasiSteadyAerodynamics):
             aero["chord"] = self.aero.chord
             aero["extra_pitch_damping"] = self.aero.extra_pitch_damping
+        elif self.aero.wagner != WagnerApproximation():
+            aero |= {f"wagner_{k}": v for k, v in asdict(self.aero.wagner).items()}
         out: dict = {"name": self.name, "structure": asdict(self.structure), "aero": aero}
         if self.harvester is not None:
             out["harvester"] = asdict(self.harvester)

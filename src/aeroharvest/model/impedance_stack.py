@@ -15,37 +15,7 @@ import numpy as np
 
 from aeroharvest.model.case import Case
 from aeroharvest.model.loads import LinearLoads
-from aeroharvest.model.system import AeroelasticSystem
-
-
-def _combined(system: AeroelasticSystem, speed: float) -> LinearLoads:
-    """Structure and every part at ``speed`` as one LinearLoads (internal states concatenated)."""
-    structure = system.case.structure
-    parts = system.parts(speed)
-    internal = [p for p in parts if p.internal_state_count]
-    m = sum(p.internal_state_count for p in internal)
-    output = np.zeros((2, m))
-    input_displacement = np.zeros((m, 2))
-    input_velocity = np.zeros((m, 2))
-    dynamics = np.zeros((m, m))
-    row = 0
-    for p in internal:
-        k = p.internal_state_count
-        output[:, row : row + k] = p.output
-        input_displacement[row : row + k] = p.input_displacement
-        input_velocity[row : row + k] = p.input_velocity
-        dynamics[row : row + k, row : row + k] = p.dynamics
-        row += k
-    return LinearLoads(
-        mass=structure.mass_matrix() + sum(p.mass for p in parts),
-        damping=structure.damping_matrix() + sum(p.damping for p in parts),
-        stiffness=structure.stiffness_matrix() + sum(p.stiffness for p in parts),
-        output=output,
-        input_displacement=input_displacement,
-        input_velocity=input_velocity,
-        dynamics=dynamics,
-    )
-
+from aeroharvest.model.system import AeroelasticSystem, assemble_state_matrix
 
 _FIELDS = (
     "mass",
@@ -73,7 +43,7 @@ class ImpedanceStack:
         samples = {name: [] for name in _FIELDS}
         for case in cases:
             system = AeroelasticSystem(case)
-            at = [_combined(system, u) for u in (0.0, 1.0, -1.0)]
+            at = [system.combined_loads(u) for u in (0.0, 1.0, -1.0)]
             for name in _FIELDS:
                 x0, xp, xm = (getattr(a, name) for a in at)
                 samples[name].append((x0, 0.5 * (xp - xm), 0.5 * (xp + xm) - x0))
@@ -91,29 +61,20 @@ class ImpedanceStack:
         return ImpedanceStack({k: tuple(c[index] for c in v) for k, v in self.coefficients.items()})
 
     def state_matrix_coefficients(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(A0, A1, A2)`` stacked over cases, ``A(U) = A0 + U A1 + U^2 A2`` (see AeroelasticSystem).
+        """``(A0, A1, A2)`` stacked over cases, ``A(U) = A0 + U A1 + U^2 A2``.
 
-        The mass matrix does not depend on ``U``, so each coefficient of ``A`` is the same assembly
-        applied to the matching coefficient of the loads.
+        The mass matrix does not depend on ``U``, so each coefficient of ``A`` is the one assembly
+        (:func:`assemble_state_matrix`) applied to the matching coefficient of the loads.
         """
         inverse_mass = np.linalg.inv(self.coefficients["mass"][0])
-        n_cases = len(self)
-        m = self.coefficients["dynamics"][0].shape[-1]
-        n = 4 + m
-        out = []
-        for k in range(3):
-            c = {name: value[k] for name, value in self.coefficients.items()}
-            a = np.zeros((n_cases, n, n))
-            if k == 0:
-                a[:, 0:2, 2:4] = np.eye(2)
-            a[:, 2:4, 0:2] = -inverse_mass @ c["stiffness"]
-            a[:, 2:4, 2:4] = -inverse_mass @ c["damping"]
-            a[:, 2:4, 4:] = inverse_mass @ c["output"]
-            a[:, 4:, 0:2] = c["input_displacement"]
-            a[:, 4:, 2:4] = c["input_velocity"]
-            a[:, 4:, 4:] = c["dynamics"]
-            out.append(a)
-        return out[0], out[1], out[2]
+        return tuple(
+            assemble_state_matrix(
+                LinearLoads(**{name: value[k] for name, value in self.coefficients.items()}),
+                kinematics=(k == 0),
+                inverse_mass=inverse_mass,
+            )
+            for k in range(3)
+        )
 
     def _at(self, name: str, speed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         c0, c1, c2 = self.coefficients[name]

@@ -21,6 +21,30 @@ from aeroharvest.model.case import Case
 from aeroharvest.model.loads import LinearLoads
 
 
+def assemble_state_matrix(
+    loads: LinearLoads, *, kinematics: bool = True, inverse_mass: np.ndarray | None = None
+) -> np.ndarray:
+    """``A`` from the combined loads on the section; every array may carry leading (stack) axes.
+
+    ``kinematics`` puts the identity ``q' = q'`` in; without it the result is a coefficient of
+    ``A``'s expansion in ``U`` (the mass, and so ``inverse_mass``, does not depend on ``U``).
+    """
+    if inverse_mass is None:
+        inverse_mass = np.linalg.inv(loads.mass)
+    m = loads.dynamics.shape[-1]
+    stack = loads.mass.shape[:-2]
+    matrix = np.zeros(stack + (4 + m, 4 + m))
+    if kinematics:
+        matrix[..., 0:2, 2:4] = np.eye(2)
+    matrix[..., 2:4, 0:2] = -inverse_mass @ loads.stiffness
+    matrix[..., 2:4, 2:4] = -inverse_mass @ loads.damping
+    matrix[..., 2:4, 4:] = inverse_mass @ loads.output
+    matrix[..., 4:, 0:2] = loads.input_displacement
+    matrix[..., 4:, 2:4] = loads.input_velocity
+    matrix[..., 4:, 4:] = loads.dynamics
+    return matrix
+
+
 @dataclass(frozen=True)
 class AeroelasticSystem:
     """Linear state matrix, cubic term and impedance of a :class:`Case` (see module docstring)."""
@@ -37,6 +61,15 @@ class AeroelasticSystem:
         """Number of states."""
         return len(self.labels)
 
+    def index(self, label: str) -> int:
+        """Position of a state in the state vector."""
+        return self.labels.index(label)
+
+    @property
+    def cubic_index(self) -> int:
+        """Position of the state whose cube enters the right-hand side (``h``)."""
+        return self.index("h")
+
     def parts(self, speed: float) -> list[LinearLoads]:
         """Loads of every part at ``speed``, in state order (aerodynamics, then harvester)."""
         parts = [self.case.aero.loads(speed)]
@@ -44,33 +77,41 @@ class AeroelasticSystem:
             parts.append(self.case.harvester.loads())
         return parts
 
+    def combined_loads(self, speed: float) -> LinearLoads:
+        """Structure and every part at ``speed`` as one :class:`LinearLoads` (internal states of
+        the parts concatenated in state order)."""
+        structure = self.case.structure
+        parts = self.parts(speed)
+        m = sum(p.internal_state_count for p in parts)
+        output = np.zeros((2, m))
+        input_displacement = np.zeros((m, 2))
+        input_velocity = np.zeros((m, 2))
+        dynamics = np.zeros((m, m))
+        row = 0
+        for p in parts:
+            block = slice(row, row + p.internal_state_count)
+            output[:, block] = p.output
+            input_displacement[block] = p.input_displacement
+            input_velocity[block] = p.input_velocity
+            dynamics[block, block] = p.dynamics
+            row += p.internal_state_count
+        return LinearLoads(
+            mass=structure.mass_matrix() + sum(p.mass for p in parts),
+            damping=structure.damping_matrix() + sum(p.damping for p in parts),
+            stiffness=structure.stiffness_matrix() + sum(p.stiffness for p in parts),
+            output=output,
+            input_displacement=input_displacement,
+            input_velocity=input_velocity,
+            dynamics=dynamics,
+        )
+
     def mass_matrix(self) -> np.ndarray:
         """Total mass matrix on ``(h, alpha)``: structure plus apparent mass."""
         return self.case.structure.mass_matrix() + self.case.aero.loads(0.0).mass
 
     def state_matrix(self, speed: float) -> np.ndarray:
         """The linear state matrix ``A(U)`` of Eq. (3) at dimensionless speed ``U/(omega_h b)``."""
-        structure = self.case.structure
-        parts = self.parts(speed)
-        mass = structure.mass_matrix() + sum(p.mass for p in parts)
-        damping = structure.damping_matrix() + sum(p.damping for p in parts)
-        stiffness = structure.stiffness_matrix() + sum(p.stiffness for p in parts)
-        inverse_mass = np.linalg.inv(mass)
-        n = self.size
-        matrix = np.zeros((n, n))
-        matrix[0:2, 2:4] = np.eye(2)
-        matrix[2:4, 0:2] = -inverse_mass @ stiffness
-        matrix[2:4, 2:4] = -inverse_mass @ damping
-        row = 4
-        for part in parts:
-            k = part.internal_state_count
-            block = slice(row, row + k)
-            matrix[2:4, block] = inverse_mass @ part.output
-            matrix[block, 0:2] = part.input_displacement
-            matrix[block, 2:4] = part.input_velocity
-            matrix[block, block] = part.dynamics
-            row += k
-        return matrix
+        return assemble_state_matrix(self.combined_loads(speed))
 
     def state_matrix_coefficients(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(A0, A1, A2)`` with ``A(U) = A0 + U A1 + U^2 A2`` (exact: ``A`` is quadratic in ``U``).
@@ -91,7 +132,8 @@ class AeroelasticSystem:
     def cubic_vector(self) -> np.ndarray:
         """``g`` such that the nonlinear part of the right-hand side is ``g h^3``."""
         g = np.zeros(self.size)
-        g[2:4] = np.linalg.solve(self.mass_matrix(), np.array([-self.case.structure.delta, 0.0]))
+        rates = [self.index("h_dot"), self.index("alpha_dot")]
+        g[rates] = np.linalg.solve(self.mass_matrix(), np.array([-self.case.structure.delta, 0.0]))
         return g
 
     def initial_state(self) -> np.ndarray:

@@ -14,7 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from aeroharvest.model.aerodynamics.thin_airfoil import ThinAirfoilTerms
+from aeroharvest.model.aerodynamics.thin_airfoil import (
+    ThinAirfoilTerms,
+    check_elastic_axis,
+    check_mass_ratio,
+)
 from aeroharvest.model.loads import LinearLoads
 from aeroharvest.validation import ParameterError, check_range
 
@@ -49,18 +53,8 @@ class QuasiSteadyAerodynamics:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        set_(self, "mu", check_range("aero.mu", self.mu, above=0.0))
-        set_(
-            self,
-            "a",
-            check_range(
-                "aero.a",
-                self.a,
-                at_least=-1.0,
-                at_most=1.0,
-                meaning="elastic axis between leading (-1) and trailing (+1) edge",
-            ),
-        )
+        set_(self, "mu", check_mass_ratio(self.mu))
+        set_(self, "a", check_elastic_axis(self.a))
         set_(self, "chord", check_range("aero.chord", self.chord, above=0.0, meaning="c / b"))
         if not isinstance(self.extra_pitch_damping, bool):
             raise ParameterError(

@@ -20,6 +20,24 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from aeroharvest.validation import check_range
+
+
+def check_mass_ratio(mu: object) -> float:
+    """``mu = m / (pi rho b^2)``, > 0."""
+    return check_range("aero.mu", mu, above=0.0)
+
+
+def check_elastic_axis(a: object) -> float:
+    """``a``, semichords aft of mid-chord, with the flexural axis ``x_f = b (1 + a)`` in [0, 2b]."""
+    return check_range(
+        "aero.a",
+        a,
+        at_least=-1.0,
+        at_most=1.0,
+        meaning="flexural axis x_f = b (1 + a) between 0 and 2b",
+    )
+
 
 @dataclass(frozen=True)
 class ThinAirfoilTerms:

@@ -1,0 +1,87 @@
+"""Mean powers of Eq. (4) and the power of the aerodynamic loads, over a stretch of a solution.
+
+    P_h = zeta_h h'^2,   P_alpha = zeta_alpha alpha'^2,   P_e = v^2 / lambda      (Eq. (4))
+
+The means are quadratures on the cubic Hermite interpolant of the samples
+(:func:`~aeroharvest.analysis.peaks.hermite_quadrature_points`). Over a whole period of a limit cycle
+the mean power of the aerodynamic loads on the section, ``<F . q'>`` with ``F = (-L_h, M_alpha)``,
+equals ``P_h + P_alpha + P_e``: the stored (kinetic, elastic, electric) energy returns to itself.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from aeroharvest.analysis.peaks import hermite_quadrature_points, interpolate_state
+from aeroharvest.model import AeroelasticSystem, Case
+
+
+def exact_window(
+    case: Case,
+    speed: float,
+    t: np.ndarray,
+    y: np.ndarray,
+    dy: np.ndarray,
+    start: float,
+    stop: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The samples of ``[start, stop]`` with the end points interpolated exactly onto them.
+
+    Means over whole cycles then start and end at the cycle's own times (peaks found to sub-step
+    accuracy), not at the nearest samples.
+    """
+    system = AeroelasticSystem(case)
+    matrix, cubic, k = system.state_matrix(speed), system.cubic_vector(), system.cubic_index
+    inside = (t > start) & (t < stop)
+    ends = [interpolate_state(t, y, dy, when) for when in (start, stop)]
+    ends_dy = [matrix @ e + cubic * e[k] ** 3 for e in ends]
+    times = np.concatenate([[start], t[inside], [stop]])
+    states = np.vstack([ends[0], y[inside], ends[1]])
+    rates = np.vstack([ends_dy[0], dy[inside], ends_dy[1]])
+    return times, states, rates
+
+
+def mean_powers(case: Case, t: np.ndarray, y: np.ndarray, dy: np.ndarray) -> dict[str, float]:
+    """Time means of ``P_h``, ``P_alpha`` (and ``P_e`` with a harvester) over ``[t[0], t[-1]]``."""
+    system = AeroelasticSystem(case)
+    weights, states = hermite_quadrature_points(t, y, dy)
+    span = weights.sum()
+    structure = case.structure
+    out = {
+        "P_h": float(structure.zeta_h * weights @ states[:, system.index("h_dot")] ** 2 / span),
+        "P_alpha": float(
+            structure.zeta_alpha * weights @ states[:, system.index("alpha_dot")] ** 2 / span
+        ),
+    }
+    if case.harvester is not None:
+        out["P_e"] = float(weights @ states[:, system.index("v")] ** 2 / case.harvester.lam / span)
+    return out
+
+
+def aerodynamic_power(
+    case: Case, speed: float, t: np.ndarray, y: np.ndarray, dy: np.ndarray
+) -> tuple[float, float]:
+    """Mean power of the aerodynamic loads on the section, and the mean of its magnitude.
+
+    The magnitude (``<|F . q'|>``) is the scale against which an energy residual is judged: with no
+    damping and no harvester the net aerodynamic power of a cycle is itself near zero.
+    """
+    system = AeroelasticSystem(case)
+    weights, states = hermite_quadrature_points(t, y, dy)
+    span = weights.sum()
+    rates = states @ system.state_matrix(speed).T + np.multiply.outer(
+        states[:, system.cubic_index] ** 3, system.cubic_vector()
+    )
+    loads = case.aero.loads(speed)
+    displacement = [system.index("h"), system.index("alpha")]
+    velocity = [system.index("h_dot"), system.index("alpha_dot")]
+    lag = [system.index(label) for label in case.aero.state_labels]
+    q, q_dot, q_ddot = states[:, displacement], states[:, velocity], rates[:, velocity]
+    force = (
+        -q_ddot @ loads.mass.T
+        - q_dot @ loads.damping.T
+        - q @ loads.stiffness.T
+        + states[:, lag] @ loads.output.T
+    )
+    power = np.sum(force * q_dot, axis=1)
+    return float(weights @ power / span), float(weights @ np.abs(power) / span)
