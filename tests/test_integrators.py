@@ -159,3 +159,33 @@ def test_results_are_read_only(seed_qs):
     run = simulate(seed_qs, speed=1.0, t_end=1.0)
     with pytest.raises(ValueError):
         run.y[0, 0] = 1.0
+
+
+@pytest.mark.parametrize("tableau", [RK4, RKF45], ids=["rk4", "rkf45-propagated"])
+@pytest.mark.parametrize("fixture", ["seed_qs", "seed_unsteady"])
+def test_generated_kernel_gives_the_generic_kernels_bits(tableau, fixture, request):
+    from aeroharvest.integrators import codegen, kernels
+
+    case = request.getfixturevalue(fixture)
+    matrix, cubic, y0 = _problem(case, 2.1)
+    bound = np.full(len(y0), 1e3)
+    generated = codegen.fixed_step_kernel(tableau, len(y0), 0)
+    assert generated is not None
+    fast = generated(matrix, cubic, y0, 0.0, 0.05, 2000, 3, bound)
+    slow = kernels.integrate_fixed(
+        matrix, cubic, 0, y0, 0.0, 0.05, 2000, 3, bound, tableau.matrix, tableau.weights
+    )
+    assert fast[3] == slow[3] and fast[4] == slow[4]
+    for a, b in zip(fast[:3], slow[:3], strict=True):
+        np.testing.assert_array_equal(a[: fast[4]], b[: slow[4]])
+
+
+def test_without_a_writable_cache_the_generic_kernel_is_used(seed_qs, monkeypatch):
+    from aeroharvest.integrators import codegen
+
+    reference = simulate(seed_qs, speed=2.1, t_end=20.0)
+    monkeypatch.setattr(codegen, "_LOADED", {})
+    monkeypatch.setattr(codegen, "_cache_folder", lambda: None)
+    assert codegen.fixed_step_kernel(RK4, 5, 0) is None
+    fallback = simulate(seed_qs, speed=2.1, t_end=20.0)
+    np.testing.assert_array_equal(fallback.y, reference.y)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from aeroharvest.integrators import kernels
+from aeroharvest.integrators import codegen, kernels
 from aeroharvest.integrators.tableaus import TABLEAUS, Tableau
 from aeroharvest.validation import ParameterError, check_choice, check_range
 
@@ -63,19 +63,30 @@ def integrate_fixed_step(
         raise ParameterError(
             f"dt = {dt!r} must divide t_end - t0 = {t_end - t0!r} into a whole number of steps"
         )
-    t, y, f, status, saved = kernels.integrate_fixed(
-        np.ascontiguousarray(matrix, dtype=float),
-        np.ascontiguousarray(cubic, dtype=float),
-        int(index),
-        np.ascontiguousarray(y0, dtype=float),
-        float(t0),
-        float(dt),
-        n_steps,
-        int(save_every),
-        _bound_vector(len(y0), bound),
-        tableau.matrix,
-        tableau.weights,
-    )
+    matrix = np.ascontiguousarray(matrix, dtype=float)
+    cubic = np.ascontiguousarray(cubic, dtype=float)
+    y0 = np.ascontiguousarray(y0, dtype=float)
+    bounds = _bound_vector(len(y0), bound)
+    generated = codegen.fixed_step_kernel(tableau, len(y0), int(index))
+    if generated is not None:
+        t, y, f, status, saved = generated(
+            matrix, cubic, y0, float(t0), float(dt), n_steps, int(save_every), bounds
+        )
+    else:
+        t, y, f, status, saved = kernels.integrate_fixed(
+            matrix,
+            cubic,
+            int(index),
+            y0,
+            float(t0),
+            float(dt),
+            n_steps,
+            int(save_every),
+            bounds,
+            tableau.matrix,
+            tableau.weights,
+        )
+    steps = int(round((t[saved - 1] - t0) / dt))
     return Trajectory(
         t=t[:saved],
         y=y[:saved],
@@ -83,7 +94,7 @@ def integrate_fixed_step(
         status=int(status),
         message=kernels.STATUS_MESSAGES[int(status)],
         method=tableau.name,
-        steps=n_steps if status == kernels.SUCCESS else (saved - 1) * save_every,
+        steps=steps,
     )
 
 
