@@ -53,7 +53,7 @@ def test_failing_point_is_recorded_and_the_sweep_goes_on(seed_qs):
 
 
 def test_bad_sweep_arguments_say_what_is_wrong(seed_qs):
-    with pytest.raises(ParameterError, match="speed.*'lco' only"):
+    with pytest.raises(ParameterError, match="speed.*'lco' and 'response' only"):
         sweep(seed_qs, {"speed": [1.0]}, "flutter")
     with pytest.raises(ParameterError, match="not a numeric case key"):
         sweep(seed_qs, {"harvester.kapa": [1.0]}, "flutter")
@@ -166,3 +166,22 @@ def test_dask_backend_gives_the_same_dataset(seed_qs):
         assert len(client.scheduler_info()["workers"]) == 2
         remote = sweep(seed_qs, vary, "flutter", client=client, batch_size=2, progress=False)
     xr.testing.assert_identical(remote, local)
+
+
+def test_response_sweep_uses_the_batch_kernel_and_matches_single_runs(seed_qs):
+    from aeroharvest import simulate
+
+    vary = {"harvester.kappa": [3e-6, 7e-6], "speed": [1.8, 2.1, 2.3]}
+    settings = {"t_end": 100.0, "dt": 0.02, "window": 40.0}
+    data = sweep(seed_qs, vary, "response", settings=settings, progress=False)
+    assert data["P_e"].dims == ("harvester.kappa", "speed")
+    assert set(data["status"].values.ravel()) == {"completed"}
+    case = with_overrides(seed_qs, ["harvester.kappa=7e-06"])
+    run = simulate(case, speed=2.1, t_end=100.0, dt=0.02)
+    window = run.y[-2000:]  # the states after the last 2000 steps
+    expected_pe = np.mean(window[:, run.labels.index("v")] ** 2) / case.harvester.lam
+    expected_h = np.max(np.abs(window[:, 0]))
+    assert data["P_e"].values[1, 1] == pytest.approx(expected_pe, rel=1e-12)
+    assert data["amplitude_h"].values[1, 1] == pytest.approx(expected_h, rel=1e-12)
+    with pytest.raises(ParameterError, match="whole number of steps"):
+        sweep(seed_qs, vary, "response", settings={"window": 40.01}, progress=False)

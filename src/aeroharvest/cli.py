@@ -379,7 +379,7 @@ def _parse_settings(pairs) -> dict:
 )
 @click.option(
     "--quantity",
-    type=click.Choice(["flutter", "search", "lco"]),
+    type=click.Choice(["flutter", "search", "lco", "response"]),
     default="flutter",
     show_default=True,
 )

@@ -30,9 +30,9 @@ from aeroharvest.casefile import NON_NUMERIC, SCHEMA, case_to_table, with_overri
 from aeroharvest.model import Case
 from aeroharvest.validation import ParameterError, check_choice
 
-QUANTITIES = ("flutter", "search", "lco")
+QUANTITIES = ("flutter", "search", "lco", "response")
 #: Points per task by default: enough work to pay for a task's overhead.
-DEFAULT_BATCH = {"flutter": 512, "search": 1, "lco": 8}
+DEFAULT_BATCH = {"flutter": 512, "search": 1, "lco": 8, "response": 1024}
 
 
 def _quantity_variables(case: Case, quantity: str) -> list[str]:
@@ -40,6 +40,9 @@ def _quantity_variables(case: Case, quantity: str) -> list[str]:
         return ["flutter_speed", "flutter_frequency", "divergence_speed"]
     if quantity == "search":
         return ["nonlinear_flutter_speed", "hopf_speed"]
+    if quantity == "response":
+        names = [f"amplitude_{label}" for label in case.state_labels] + ["P_h", "P_alpha"]
+        return names + (["P_e"] if case.harvester is not None else [])
     names = ["period"] + [f"amplitude_{label}" for label in case.state_labels]
     names += ["P_h", "P_alpha"] + (["P_e"] if case.harvester is not None else [])
     return names + ["energy_residual", "return_residual", "growth_rate"]
@@ -47,10 +50,16 @@ def _quantity_variables(case: Case, quantity: str) -> list[str]:
 
 def _settings_object(quantity: str, settings: Mapping | None):
     from aeroharvest.analysis.limit_cycle import CycleSettings
+    from aeroharvest.analysis.response import ResponseSettings
     from aeroharvest.analysis.search import SearchSettings
     from aeroharvest.analysis.stability import FlutterSettings
 
-    kind = {"flutter": FlutterSettings, "search": SearchSettings, "lco": CycleSettings}[quantity]
+    kind = {
+        "flutter": FlutterSettings,
+        "search": SearchSettings,
+        "lco": CycleSettings,
+        "response": ResponseSettings,
+    }[quantity]
     settings = dict(settings or {})
     try:
         return kind(**settings)
@@ -154,6 +163,16 @@ def run_batch(plan: SweepPlan, indices: list[int]) -> list[tuple[int, dict]]:
             cases[flat] = with_overrides(base, assignments) if assignments else base
         except Exception as exc:  # a failing point is recorded, not fatal
             rows[flat] = {"status": "error", "message": f"{type(exc).__name__}: {exc}"}
+    if plan.quantity == "response" and cases:
+        from aeroharvest.analysis.response import response_batch
+
+        for flat, row in zip(
+            cases,
+            response_batch(list(cases.values()), [plan.point(f)["speed"] for f in cases], settings),
+            strict=True,
+        ):
+            rows[flat] = row
+        cases = {}
     if plan.quantity == "flutter" and cases:
         try:
             for flat, result in zip(
@@ -265,9 +284,9 @@ def make_plan(
         )
     for key in vary:
         if key == "speed":
-            if quantity != "lco":
+            if quantity not in ("lco", "response"):
                 raise ParameterError(
-                    f"vary key 'speed' applies to quantity 'lco' only, not "
+                    f"vary key 'speed' applies to quantities 'lco' and 'response' only, not "
                     f"{quantity!r} (it finds its own speed)"
                 )
             continue
@@ -283,8 +302,8 @@ def make_plan(
                 f"vary key {key!r} is not a numeric case key; allowed are "
                 f"{', '.join(allowed)} and speed"
             )
-    if quantity == "lco" and "speed" not in vary:
-        raise ParameterError("quantity 'lco' needs 'speed' among the varied keys")
+    if quantity in ("lco", "response") and "speed" not in vary:
+        raise ParameterError(f"quantity {quantity!r} needs 'speed' among the varied keys")
     _settings_object(quantity, settings)  # validate now, not in a worker
     return SweepPlan(
         case_table=case_to_table(case),
@@ -344,8 +363,11 @@ def sweep(
     Parameters
     ----------
     quantity
-        ``"flutter"`` (linear flutter speed and frequency), ``"search"`` (the paper's nonlinear
-        flutter speed beside the Hopf speed) or ``"lco"`` (period, amplitudes, mean powers).
+        ``"flutter"`` (linear flutter speed and frequency, vectorised over each batch),
+        ``"search"`` (the paper's nonlinear flutter speed beside the Hopf speed), ``"lco"``
+        (period, amplitudes, mean powers of the closed cycle) or ``"response"`` (windowed mean
+        powers and amplitudes of a run from the initial conditions, all points of a batch advanced
+        together by the parallel batch RK4 kernel).
     settings
         Keyword arguments of the quantity's settings (``FlutterSettings``, ``SearchSettings``,
         ``CycleSettings``).
@@ -410,7 +432,8 @@ def sweep(
             futures = client.map(run_batch, [plan] * len(batches), batches, pure=False)
             for future in dask_completed(futures):
                 arrived(future.result())
-        elif (workers or os.cpu_count() or 1) == 1 or len(batches) <= 1:
+        elif (workers or os.cpu_count() or 1) == 1 or len(batches) <= 1 or quantity == "response":
+            # (the response kernel runs on all cores itself: one process is enough)
             for batch in batches:
                 arrived(run_batch(plan, batch))
         else:

@@ -1,0 +1,107 @@
+"""The forced-free response of many cases at once: run each from its initial conditions, keep
+only windowed means of Eq. (4) and amplitudes (the batch RK4 kernel, no time history stored).
+
+This is the brute-force counterpart of :mod:`~aeroharvest.analysis.limit_cycle` for large grids
+(power maps over ``kappa``, ``lambda``, ``U``): the means are over the last ``window`` of the run,
+not over an exact period, so they carry an error of about one part in the number of cycles in the
+window, and a run that has not settled by ``t_end`` is reported as it is.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from aeroharvest.analysis.simulate import STATUS_NAMES, state_bounds
+from aeroharvest.integrators.batch import integrate_batch
+from aeroharvest.model import AeroelasticSystem, Case
+from aeroharvest.validation import ParameterError, check_range
+
+
+@dataclass(frozen=True, kw_only=True)
+class ResponseSettings:
+    """Settings of :func:`response_batch`.
+
+    Parameters
+    ----------
+    t_end
+        Length of each run, ``tau``.
+    dt
+        RK4 step (must divide ``t_end`` and ``window``).
+    window
+        Final stretch of the run over which the means and amplitudes are taken, ``tau``.
+    displacement_bound
+        Largest ``|h|``, ``|alpha|`` before a run stops as unbounded.
+    """
+
+    t_end: float = 1000.0
+    dt: float = 0.02
+    window: float = 200.0
+    displacement_bound: float = 1e3
+
+    def __post_init__(self) -> None:
+        check_range("response.t_end", self.t_end, above=0.0)
+        check_range("response.dt", self.dt, above=0.0)
+        check_range("response.window", self.window, above=0.0, at_most=self.t_end)
+        for name in ("t_end", "window"):
+            steps = getattr(self, name) / self.dt
+            if abs(steps - round(steps)) > 1e-9 * steps:
+                raise ParameterError(
+                    f"response.{name} = {getattr(self, name)!r} must be a whole "
+                    f"number of steps dt = {self.dt!r}"
+                )
+
+
+def response_batch(
+    cases: list[Case], speeds: list[float], settings: ResponseSettings | None = None
+) -> list[dict]:
+    """Windowed mean powers and amplitudes of every ``(case, speed)``, all advanced together.
+
+    All cases must share one state layout. Each row has ``P_h``, ``P_alpha`` (and ``P_e`` with a
+    harvester), ``amplitude_<state>`` (``max |y|`` over the window), ``status`` and ``message``.
+    """
+    settings = settings or ResponseSettings()
+    if len(cases) != len(speeds):
+        raise ParameterError("response_batch needs one speed per case")
+    if not cases:
+        return []
+    systems = [AeroelasticSystem(c) for c in cases]
+    labels = systems[0].labels
+    if any(s.labels != labels for s in systems):
+        raise ParameterError("response_batch: the cases have different state layouts")
+    for speed in speeds:
+        check_range("speed", speed, at_least=0.0)
+    matrices = np.array([s.state_matrix(u) for s, u in zip(systems, speeds, strict=True)])
+    cubics = np.array([s.cubic_vector() for s in systems])
+    y0s = np.array([s.initial_state() for s in systems])
+    n_steps = int(round(settings.t_end / settings.dt))
+    window = int(round(settings.window / settings.dt))
+    result = integrate_batch(
+        matrices,
+        cubics,
+        y0s,
+        dt=settings.dt,
+        n_steps=n_steps,
+        window=window,
+        bound=state_bounds(cases[0], settings.displacement_bound),
+        index=systems[0].cubic_index,
+    )
+    h_dot, alpha_dot = labels.index("h_dot"), labels.index("alpha_dot")
+    rows = []
+    for k, case in enumerate(cases):
+        code = int(result.status[k])
+        row = {
+            "status": STATUS_NAMES[code],
+            "message": result.messages()[k],
+            "P_h": case.structure.zeta_h * result.mean_square[k, h_dot],
+            "P_alpha": case.structure.zeta_alpha * result.mean_square[k, alpha_dot],
+        }
+        if case.harvester is not None:
+            row["P_e"] = result.mean_square[k, labels.index("v")] / case.harvester.lam
+        for i, label in enumerate(labels):
+            row[f"amplitude_{label}"] = result.max_abs[k, i]
+        rows.append(
+            {k2: (float(v) if isinstance(v, float | np.floating) else v) for k2, v in row.items()}
+        )
+    return rows
