@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 import xarray as xr
 
-import aeroharvest.sweep as sweep_module
+import aeroharvest.sweeps as sweep_module
 from aeroharvest import ParameterError, flutter, with_overrides
 from aeroharvest.analysis.limit_cycle import limit_cycle
-from aeroharvest.sweep import parse_range, sweep
+from aeroharvest.sweeps import parse_range, sweep
 
 KAPPAS = [2e-6, 5e-6, 8e-6]
 LAMS = [1e8, 0.48e9, 2e9]

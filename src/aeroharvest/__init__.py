@@ -6,10 +6,16 @@ Public API::
     aeroharvest.flutter(case).speed                        # linear flutter (Hopf) speed, U/(omega_h b)
     run = aeroharvest.simulate(case, speed=2.1, t_end=500, method="rkf45")
     run.to_xarray()
+    cycle = aeroharvest.limit_cycle(case, speed=2.1)       # period, amplitudes, Eq. (4) powers
+    aeroharvest.nonlinear_flutter_search(case)             # the paper's Eq. (5), beside the Hopf speed
+    aeroharvest.sweep(case, {"harvester.kappa": [2e-6, 5e-6, 8e-6]}, "flutter")
 """
 
 from __future__ import annotations
 
+from aeroharvest.analysis.limit_cycle import CycleSettings, LimitCycle, limit_cycle
+from aeroharvest.analysis.response import ResponseSettings, response_batch
+from aeroharvest.analysis.search import NonlinearFlutter, SearchSettings, nonlinear_flutter_search
 from aeroharvest.analysis.simulate import TimeHistory
 from aeroharvest.analysis.simulate import simulate as _simulate
 from aeroharvest.analysis.stability import (
@@ -19,6 +25,7 @@ from aeroharvest.analysis.stability import (
     eigenvalue_sweep,
     eigenvalues,
     linear_flutter,
+    linear_flutter_batch,
 )
 from aeroharvest.casefile import case_from_table, case_to_table, load_case, to_toml, with_overrides
 from aeroharvest.model import (
@@ -33,6 +40,7 @@ from aeroharvest.model import (
     WagnerApproximation,
 )
 from aeroharvest.presets import PRESETS
+from aeroharvest.sweeps import sweep
 from aeroharvest.validation import ParameterError
 
 __version__ = "0.1.0"
@@ -58,6 +66,16 @@ def simulate(case: Case | str, **options) -> TimeHistory:
 
 
 __all__ = [
+    "CycleSettings",
+    "LimitCycle",
+    "NonlinearFlutter",
+    "ResponseSettings",
+    "SearchSettings",
+    "limit_cycle",
+    "linear_flutter_batch",
+    "nonlinear_flutter_search",
+    "response_batch",
+    "sweep",
     "PRESETS",
     "AeroelasticSystem",
     "Case",

@@ -149,6 +149,15 @@ def to_toml(case: Case) -> str:
     return "\n".join(lines) + "\n"
 
 
+def as_case(case: Case | str | Path) -> Case:
+    """``case`` itself, or the case file or preset it names."""
+    if isinstance(case, Case):
+        return case
+    if isinstance(case, str | Path):
+        return load_case(case)
+    raise ParameterError(f"case = {case!r} must be a Case, a case file or a preset name")
+
+
 def load_case(path_or_preset: str | Path) -> Case:
     """A case from a TOML file, or a preset by name (see :data:`aeroharvest.presets.PRESETS`)."""
     text = str(path_or_preset)

@@ -144,7 +144,7 @@ def eigenvalues(case, assignments, no_harvester, speeds, out, as_json) -> None:
     """Eigenvalues of A(U) against speed, mode by mode (root locus, V-g-f)."""
     from aeroharvest.analysis.stability import eigenvalue_sweep
     from aeroharvest.storage import write_dataset
-    from aeroharvest.sweep import parse_range
+    from aeroharvest.sweeps import parse_range
 
     result = eigenvalue_sweep(resolve_case(case, assignments, no_harvester), parse_range(speeds))
     if out is not None:
@@ -419,7 +419,7 @@ def sweep_command(
     scheduler,
 ) -> None:
     """Sweep a quantity over the Cartesian product of varied keys; results saved to --out."""
-    from aeroharvest.sweep import parse_range, sweep
+    from aeroharvest.sweeps import parse_range, sweep
 
     vary = {}
     for item in varies:

@@ -353,6 +353,9 @@ def limit_cycle(case: Case, *, speed: float, settings: CycleSettings | None = No
     Returns a :class:`LimitCycle` whose ``status`` says whether a cycle was found; decaying and
     unbounded motions are results, not exceptions (see the module docstring for the method).
     """
+    from aeroharvest.casefile import as_case
+
+    case = as_case(case)
     settings = settings or CycleSettings()
     speed = check_range("speed", speed, at_least=0.0)
     labels = case.state_labels

@@ -156,6 +156,9 @@ def nonlinear_flutter_search(
 
     ``progress``, if given, is called with each :class:`Evaluation`.
     """
+    from aeroharvest.casefile import as_case
+
+    case = as_case(case)
     settings = settings or SearchSettings()
     if settings.signal not in case.state_labels:
         raise ParameterError(

@@ -5,8 +5,9 @@ Accuracy across the harvester's whole range. With a small load resistance the el
 modes to rounding (their real parts come out wrong by ``eps ||A||``, about 0.04 there). Two things keep
 every digit:
 
-* eigenvalues are computed by shift-and-invert, as ``sigma + 1/eig((A - sigma I)^-1)`` with
-  ``sigma = 1``: the fast mode maps next to 0 and the section's modes keep full accuracy;
+* eigenvalues of a badly scaled ``A`` (an entry above ``BADLY_SCALED``) are computed by
+  shift-and-invert, as ``sigma + 1/eig((A - sigma I)^-1)`` with ``sigma = 1``: the fast mode maps
+  next to 0 and the section's modes keep full accuracy;
 * the flutter point is refined on the reduced characteristic function ``det Z(i omega, U) = 0``
   (:meth:`AeroelasticSystem.characteristic`), where the circuit and the aerodynamic lag enter as
   rational functions of ``s`` that are well scaled for every ``lambda``.
@@ -27,16 +28,28 @@ SHIFT = 1.0
 OSCILLATORY = 1e-9  # |Im s| above which a mode counts as oscillatory (dimensionless frequency)
 
 
+#: Entries above this make plain ``eig`` lose the section's modes (the fast electrical pole).
+BADLY_SCALED = 1e6
+
+
 def _eigenvalues_of_stack(matrices: np.ndarray) -> np.ndarray:
-    n = matrices.shape[-1]
-    shifted = matrices - SHIFT * np.eye(n)
-    try:
-        inverse = np.linalg.inv(shifted)
-    except np.linalg.LinAlgError:
-        return np.linalg.eigvals(matrices)
-    mapped = np.linalg.eigvals(inverse)
-    with np.errstate(divide="ignore"):
-        return SHIFT + 1.0 / mapped
+    """Eigenvalues of every matrix of a stack; shift-and-invert for the badly scaled ones.
+
+    The choice is made matrix by matrix, so a matrix gets the same eigenvalues alone or in a stack.
+    """
+    values = np.empty(matrices.shape[:-1], dtype=complex)
+    bad = np.abs(matrices).max(axis=(-2, -1)) > BADLY_SCALED
+    if (~bad).any():
+        values[~bad] = np.linalg.eigvals(matrices[~bad])
+    if bad.any():
+        n = matrices.shape[-1]
+        try:
+            mapped = np.linalg.eigvals(np.linalg.inv(matrices[bad] - SHIFT * np.eye(n)))
+            with np.errstate(divide="ignore"):
+                values[bad] = SHIFT + 1.0 / mapped
+        except np.linalg.LinAlgError:
+            values[bad] = np.linalg.eigvals(matrices[bad])
+    return values
 
 
 def _check_speeds(speeds) -> np.ndarray:

@@ -13,12 +13,33 @@ linearisation at the origin, and so the linear flutter (Hopf) speed, is that of 
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
 from aeroharvest.model.case import Case
 from aeroharvest.model.loads import LinearLoads
+
+
+@functools.lru_cache(maxsize=4096)
+def _aerodynamic_loads(aero, speed: float) -> LinearLoads:
+    """The aerodynamic loads, remembered: the points of a sweep often share their aerodynamics.
+
+    Parameters are frozen (hashable) and the arrays are made read-only, so sharing is safe.
+    """
+    loads = aero.loads(speed)
+    for name in (
+        "mass",
+        "damping",
+        "stiffness",
+        "output",
+        "input_displacement",
+        "input_velocity",
+        "dynamics",
+    ):
+        getattr(loads, name).setflags(write=False)
+    return loads
 
 
 def assemble_state_matrix(
@@ -72,7 +93,7 @@ class AeroelasticSystem:
 
     def parts(self, speed: float) -> list[LinearLoads]:
         """Loads of every part at ``speed``, in state order (aerodynamics, then harvester)."""
-        parts = [self.case.aero.loads(speed)]
+        parts = [_aerodynamic_loads(self.case.aero, float(speed))]
         if self.case.harvester is not None:
             parts.append(self.case.harvester.loads())
         return parts

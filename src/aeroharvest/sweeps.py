@@ -381,6 +381,9 @@ def sweep(
     progress
         Show a progress bar (points done, time left), or a callable ``(done, total)``.
     """
+    from aeroharvest.casefile import as_case
+
+    case = as_case(case)
     plan = make_plan(case, vary, quantity, settings)
     for name, value in (("workers", workers), ("batch_size", batch_size)):
         if value is not None and (
