@@ -159,7 +159,20 @@ def as_case(case: Case | str | Path) -> Case:
 
 
 def load_case(path_or_preset: str | Path) -> Case:
-    """A case from a TOML file, or a preset by name (see :data:`aeroharvest.presets.PRESETS`)."""
+    """A case from a TOML file, or a preset by name.
+
+    Parameters
+    ----------
+    path_or_preset
+        Path of a case file (schema in the module docstring) or a name of
+        :data:`aeroharvest.presets.PRESETS`.
+
+    Returns
+    -------
+    Case
+        The validated case. Raises :class:`ParameterError` naming the key, the value and what is
+        allowed for any unknown key, wrong type or value out of range.
+    """
     text = str(path_or_preset)
     if text in PRESETS:
         return preset(text)
@@ -188,7 +201,20 @@ def with_overrides(
 ) -> Case:
     """``case`` with ``section.key=value`` assignments applied (values in TOML syntax).
 
-    ``drop_harvester`` removes the harvester (and the voltage's initial value).
+    Parameters
+    ----------
+    case
+        The case to change.
+    assignments
+        E.g. ``["harvester.kappa=8e-6", "aero.model=unsteady"]``; a section absent from the case
+        (``[harvester]``) is created from the keys given.
+    drop_harvester
+        Remove the harvester (and the voltage's initial value): the 2-DOF section.
+
+    Returns
+    -------
+    Case
+        A new, validated case; ``case`` is unchanged.
     """
     table = copy.deepcopy(case_to_table(case))
     explicit: set[str] = set()

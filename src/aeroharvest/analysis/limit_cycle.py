@@ -350,8 +350,23 @@ def _cycle_result(
 def limit_cycle(case: Case, *, speed: float, settings: CycleSettings | None = None) -> LimitCycle:
     """Find the limit cycle of ``case`` at ``speed`` from its initial conditions.
 
-    Returns a :class:`LimitCycle` whose ``status`` says whether a cycle was found; decaying and
-    unbounded motions are results, not exceptions (see the module docstring for the method).
+    Parameters
+    ----------
+    case
+        A :class:`Case`, a case file or a preset name.
+    speed
+        ``U/(omega_h b)``, >= 0.
+    settings
+        Integrator, settling criterion, shooting and quadrature (:class:`CycleSettings`).
+
+    Returns
+    -------
+    LimitCycle
+        ``status`` ``"limit-cycle"`` with the period, amplitudes, the means of Eq. (4)
+        (``P_h = zeta_h h'^2``, ``P_alpha = zeta_alpha alpha'^2``, ``P_e = v^2/lambda``), the
+        energy and return residuals and the Floquet multipliers; or ``"decaying"``,
+        ``"unbounded"`` (with rates) or ``"not-settled"`` (with why). None of these is an
+        exception; see the module docstring for the method.
     """
     from aeroharvest.casefile import as_case
 

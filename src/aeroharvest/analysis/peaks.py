@@ -80,12 +80,23 @@ def _stationary_points(t, x, dx, *, maxima: bool) -> Extrema:
     return Extrema(times, hermite(t0, t1, x0, x1, m0, m1, times))
 
 
-def peaks(t, x, dx) -> Extrema:
-    """Local maxima of ``x(t)`` with slope ``dx``."""
+def peaks(t: np.ndarray, x: np.ndarray, dx: np.ndarray) -> Extrema:
+    """Local maxima of ``x(t)``, to the accuracy of the cubic Hermite interpolant.
+
+    Parameters
+    ----------
+    t, x, dx
+        Sample times, values and slopes ``dx/dt`` (as a :class:`TimeHistory` carries them).
+
+    Returns
+    -------
+    Extrema
+        Times and values of every maximum, each inside the interval whose slopes change sign.
+    """
     return _stationary_points(t, x, dx, maxima=True)
 
 
-def troughs(t, x, dx) -> Extrema:
+def troughs(t: np.ndarray, x: np.ndarray, dx: np.ndarray) -> Extrema:
     """Local minima of ``x(t)`` with slope ``dx``."""
     return _stationary_points(t, x, dx, maxima=False)
 

@@ -152,9 +152,22 @@ def peak_objective(case: Case, speed: float, settings: SearchSettings) -> Evalua
 def nonlinear_flutter_search(
     case: Case, settings: SearchSettings | None = None, progress=None
 ) -> NonlinearFlutter:
-    """The paper's sequential search for the nonlinear flutter speed (see the module docstring).
+    """The paper's sequential search for the nonlinear flutter speed (Sec. 3, Eq. (5)).
 
-    ``progress``, if given, is called with each :class:`Evaluation`.
+    Parameters
+    ----------
+    case
+        A :class:`Case`, a case file or a preset name; its initial conditions start every run.
+    settings
+        ``E``, simulated time, signal, start speed and step, integrator (:class:`SearchSettings`).
+    progress
+        Called with each :class:`Evaluation` as it is made (for a progress bar).
+
+    Returns
+    -------
+    NonlinearFlutter
+        The first speed at which ``|D| - E <= 0`` (to ``speed_tol``), the Hopf speed of the same
+        case and their difference, the settings, and every evaluation made.
     """
     from aeroharvest.casefile import as_case
 

@@ -118,7 +118,21 @@ class EigenvalueSweep:
 
 
 def eigenvalue_sweep(case: Case, speeds: np.ndarray) -> EigenvalueSweep:
-    """Eigenvalues of ``A(U)`` at every speed in ``speeds``, tracked by continuity."""
+    """Eigenvalues of ``A(U)`` at every speed in ``speeds``, tracked by continuity.
+
+    Parameters
+    ----------
+    case
+        The case.
+    speeds
+        Dimensionless speeds ``U/(omega_h b)``, finite and >= 0.
+
+    Returns
+    -------
+    EigenvalueSweep
+        ``eigenvalues[k, j]`` of mode ``j`` at ``speeds[k]`` (modes matched between neighbouring
+        speeds by least total distance), with growth rates, frequencies and damping ratios.
+    """
     speeds = _check_speeds(speeds)
     raw = _eigenvalues_of_stack(AeroelasticSystem(case).state_matrices(speeds))
     tracked = np.empty_like(raw)
@@ -445,7 +459,24 @@ def _bisect_hopf(case: Case, low: float, high: float) -> tuple[float, float]:
 def linear_flutter(case: Case, settings: FlutterSettings | None = None) -> LinearFlutter:
     """Linear flutter speed and frequency of ``case`` (eigenvalues of ``A(U)``, refined on ``det Z``).
 
-    The nonlinear term ``delta h^3`` has no part in it: it leaves the linearisation, and so the Hopf
-    point, unchanged. The same computation as :func:`linear_flutter_batch` for one case.
+    The flutter (Hopf) speed is the first ``U`` at which the largest real part of an oscillatory
+    eigenvalue of the state matrix of Eq. (3) crosses zero; it is refined by Newton's method on the
+    reduced characteristic function ``det Z(i omega, U) = 0`` to ``settings.rtol``. The nonlinear
+    term ``delta h^3`` has no part in it: it leaves the linearisation, and so the Hopf point,
+    unchanged. The same computation as :func:`linear_flutter_batch` for one case.
+
+    Parameters
+    ----------
+    case
+        The case (its harvester, aerodynamics and structure; initial conditions play no part).
+    settings
+        Scan range, grid step and refinement tolerance (:class:`FlutterSettings`).
+
+    Returns
+    -------
+    LinearFlutter
+        ``speed`` (``U/(omega_h b)``), ``frequency`` (``omega/omega_h``), ``divergence_speed``,
+        ``status`` (``"flutter"``, ``"stable"`` or ``"unstable-at-start"``), ``message``, and the
+        check ``critical_real_part`` recomputed from ``A`` at the reported speed.
     """
     return linear_flutter_batch([case], settings)[0]
