@@ -396,33 +396,30 @@ def linear_flutter_batch(
     results = []
     for i, case in enumerate(cases):
         div = None if np.isnan(divergence[i]) else float(divergence[i])
-        if bracket[i] == -2:
-            results.append(
-                LinearFlutter(
-                    case=case,
-                    speed=None,
-                    frequency=None,
-                    divergence_speed=div,
-                    status="unstable-at-start",
-                    critical_real_part=None,
-                    settings=settings,
-                    message=f"an oscillatory mode is already unstable at the lowest speed "
-                    f"{grid[0]:g}; lower flutter.min_speed",
+        if bracket[i] < 0:
+            status, message = (
+                (
+                    "unstable-at-start",
+                    f"an oscillatory mode is already unstable at the lowest "
+                    f"speed {grid[0]:g}; lower flutter.min_speed",
+                )
+                if bracket[i] == -2
+                else (
+                    "stable",
+                    f"no oscillatory mode crosses to instability up to speed "
+                    f"{grid[-1]:g}; raise flutter.max_speed to look further",
                 )
             )
-            continue
-        if bracket[i] == -1:
             results.append(
                 LinearFlutter(
                     case=case,
                     speed=None,
                     frequency=None,
                     divergence_speed=div,
-                    status="stable",
+                    status=status,
                     critical_real_part=None,
                     settings=settings,
-                    message=f"no oscillatory mode crosses to instability up to speed {grid[-1]:g}; "
-                    "raise flutter.max_speed to look further",
+                    message=message,
                 )
             )
             continue
