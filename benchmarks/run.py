@@ -13,6 +13,7 @@ import dataclasses
 import datetime
 import os
 import platform
+import resource
 import shutil
 import statistics
 import subprocess
@@ -765,6 +766,7 @@ def bench_sweeps(rows: list[Row]) -> None:
             None,
         ),
     ]
+    memory: list[float] = []
     for name, args, limit in jobs:
         log(name)
         with tempfile.TemporaryDirectory(prefix="aeroharvest-sweep-") as out:
@@ -776,7 +778,10 @@ def bench_sweeps(rows: list[Row]) -> None:
             )
             elapsed = time.perf_counter() - begin
         ok = done.returncode == 0
+        # ru_maxrss of the children is the peak of the largest process waited for so far (KiB)
+        peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
         measured = f"{elapsed:.1f} s" + ("" if ok else f" (failed: exit {done.returncode})")
+        memory.append(peak)
         if limit is None:
             rows.append(Row(name, measured, "completes (no time target set)", verdict(ok)))
         else:
@@ -788,6 +793,14 @@ def bench_sweeps(rows: list[Row]) -> None:
                     verdict(ok and elapsed <= limit),
                 )
             )
+    rows.append(
+        Row(
+            "7. memory: peak resident size of the largest process of the 10,000-point sweeps",
+            f"{max(memory):.0f} MiB",
+            "< 1024 MiB",
+            verdict(max(memory) < 1024),
+        )
+    )
 
 
 def bench_reproduce(sizes: Sizes, rows: list[Row]) -> None:

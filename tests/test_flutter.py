@@ -208,3 +208,52 @@ def test_flutter_against_an_independent_implementation(
     result = flutter(case)
     assert result.speed == pytest.approx(speed, rel=1e-11)
     assert result.frequency == pytest.approx(frequency, rel=1e-11)
+
+
+from hypothesis import HealthCheck, assume, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@st.composite
+def random_cases(draw):
+    from aeroharvest import Case, QuasiSteadyAerodynamics, Structure, UnsteadyAerodynamics
+
+    beta = draw(st.floats(1.0, 5.0))
+    r_alpha = draw(st.floats(0.3, 0.8))
+    x_alpha = draw(st.floats(0.0, 0.9)) * np.sqrt(beta) * r_alpha
+    structure = Structure(beta=beta, x_alpha=x_alpha, r_alpha=r_alpha,
+                          gamma=draw(st.floats(0.3, 3.0)), zeta_h=draw(st.floats(0.0, 0.2)),
+                          zeta_alpha=draw(st.floats(0.0, 0.2)))
+    model = draw(st.sampled_from([QuasiSteadyAerodynamics, UnsteadyAerodynamics]))
+    aero = model(mu=draw(st.floats(10.0, 200.0)), a=draw(st.floats(-0.6, 0.2)))
+    harvester = None
+    if draw(st.booleans()):
+        harvester = Harvester(kappa=draw(st.floats(0.0, 2e-5)),
+                              lam=10 ** draw(st.floats(6.0, 12.0)),
+                              eta=10 ** draw(st.floats(-9.0, -8.0)))
+    return Case(structure=structure, aero=aero, harvester=harvester)
+
+
+@settings(max_examples=40, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(case=random_cases())
+def test_flutter_of_random_cases_is_the_first_crossing_found_by_a_dense_scan(case):
+    from aeroharvest import AeroelasticSystem
+
+    result = flutter(case, FlutterSettings(max_speed=60.0))
+    system = AeroelasticSystem(case)
+
+    def growth(u):
+        values = np.linalg.eigvals(system.state_matrices(np.atleast_1d(u)))
+        oscillatory = np.where(np.abs(values.imag) > 1e-9, values.real, -np.inf)
+        return oscillatory.max(axis=-1)
+
+    top = result.speed if result.status == "flutter" else 60.0
+    dense = np.linspace(1e-3, top * (1 - 1e-7), 600)
+    assume(result.status != "unstable-at-start")
+    # an independent, dense scan with plain eig finds no earlier crossing (harvesters here keep
+    # eta lambda >= 1e-3, where plain eig is accurate enough for the sign)
+    assert np.all(growth(dense) < 1e-9)
+    if result.status == "flutter":
+        assert abs(result.critical_real_part) < 1e-9
+        assert growth(result.speed * (1 + 1e-6))[0] > 0

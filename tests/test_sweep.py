@@ -153,7 +153,7 @@ def test_a_store_of_another_sweep_is_not_mixed_in(seed_qs, tmp_path, monkeypatch
 
 
 @pytest.mark.slow
-def test_dask_backend_gives_the_same_dataset(seed_qs):
+def test_dask_backend_gives_the_same_dataset(seed_qs, tmp_path):
     distributed = pytest.importorskip("distributed")
     vary = {"harvester.kappa": KAPPAS, "harvester.lam": LAMS}
     local = sweep(seed_qs, vary, "flutter", workers=1, progress=False)
@@ -165,7 +165,20 @@ def test_dask_backend_gives_the_same_dataset(seed_qs):
     ):
         assert len(client.scheduler_info()["workers"]) == 2
         remote = sweep(seed_qs, vary, "flutter", client=client, batch_size=2, progress=False)
+        # and from the command line, through the scheduler's address
+        from click.testing import CliRunner
+
+        from aeroharvest.cli import main
+
+        out = tmp_path / "dask.nc"
+        result = CliRunner().invoke(main, [
+            "sweep", "seed-quasi-steady", "--vary", "harvester.kappa=2e-06,5e-06,8e-06",
+            "--vary", "harvester.lam=1e8,0.48e9,2e9", "--scheduler", cluster.scheduler_address,
+            "--batch-size", "2", "--out", str(out)])
+        assert result.exit_code == 0, result.output
     xr.testing.assert_identical(remote, local)
+    from_cli = xr.load_dataset(out)
+    np.testing.assert_array_equal(from_cli["flutter_speed"].values, local["flutter_speed"].values)
 
 
 def test_response_sweep_uses_the_batch_kernel_and_matches_single_runs(seed_qs):

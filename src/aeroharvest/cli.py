@@ -444,16 +444,20 @@ def sweep_command(
             client = Client(scheduler, timeout=10)
         except (OSError, TimeoutError) as exc:
             raise ParameterError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
-    data = sweep(
-        resolve_case(case, assignments, no_harvester),
-        vary,
-        quantity,
-        settings=_parse_settings(setting_pairs),
-        store=out,
-        workers=workers,
-        batch_size=batch_size,
-        client=client,
-    )
+    try:
+        data = sweep(
+            resolve_case(case, assignments, no_harvester),
+            vary,
+            quantity,
+            settings=_parse_settings(setting_pairs),
+            store=out,
+            workers=workers,
+            batch_size=batch_size,
+            client=client,
+        )
+    finally:
+        if client is not None:
+            client.close()
     failed = int((data["status"].values == "error").sum())
     click.echo(f"wrote {out}: {data.sizes} points, {failed} failed")
 

@@ -42,6 +42,37 @@ def _aerodynamic_loads(aero, speed: float) -> LinearLoads:
     return loads
 
 
+def _append(loads: LinearLoads, part: LinearLoads) -> LinearLoads:
+    """``loads`` with ``part`` added, its internal states after those already there."""
+    m, k = loads.internal_state_count, part.internal_state_count
+    dynamics = np.zeros((m + k, m + k))
+    dynamics[:m, :m] = loads.dynamics
+    dynamics[m:, m:] = part.dynamics
+    return LinearLoads(
+        mass=loads.mass + part.mass,
+        damping=loads.damping + part.damping,
+        stiffness=loads.stiffness + part.stiffness,
+        output=np.hstack([loads.output, part.output]),
+        input_displacement=np.vstack([loads.input_displacement, part.input_displacement]),
+        input_velocity=np.vstack([loads.input_velocity, part.input_velocity]),
+        dynamics=dynamics,
+    )
+
+
+@functools.lru_cache(maxsize=4096)
+def _section_loads(structure, aero, speed: float) -> LinearLoads:
+    """Structure plus aerodynamics at ``speed``, remembered: the points of a sweep often share
+    both. Parameters are frozen (hashable) and the arrays read-only, so sharing is safe."""
+    loads = _append(
+        LinearLoads(mass=structure.mass_matrix(), damping=structure.damping_matrix(),
+                    stiffness=structure.stiffness_matrix()),
+        _aerodynamic_loads(aero, speed))
+    for name in ("mass", "damping", "stiffness", "output", "input_displacement", "input_velocity",
+                 "dynamics"):
+        getattr(loads, name).setflags(write=False)
+    return loads
+
+
 def assemble_state_matrix(
     loads: LinearLoads, *, kinematics: bool = True, inverse_mass: np.ndarray | None = None
 ) -> np.ndarray:
@@ -101,30 +132,10 @@ class AeroelasticSystem:
     def combined_loads(self, speed: float) -> LinearLoads:
         """Structure and every part at ``speed`` as one :class:`LinearLoads` (internal states of
         the parts concatenated in state order)."""
-        structure = self.case.structure
-        parts = self.parts(speed)
-        m = sum(p.internal_state_count for p in parts)
-        output = np.zeros((2, m))
-        input_displacement = np.zeros((m, 2))
-        input_velocity = np.zeros((m, 2))
-        dynamics = np.zeros((m, m))
-        row = 0
-        for p in parts:
-            block = slice(row, row + p.internal_state_count)
-            output[:, block] = p.output
-            input_displacement[block] = p.input_displacement
-            input_velocity[block] = p.input_velocity
-            dynamics[block, block] = p.dynamics
-            row += p.internal_state_count
-        return LinearLoads(
-            mass=structure.mass_matrix() + sum(p.mass for p in parts),
-            damping=structure.damping_matrix() + sum(p.damping for p in parts),
-            stiffness=structure.stiffness_matrix() + sum(p.stiffness for p in parts),
-            output=output,
-            input_displacement=input_displacement,
-            input_velocity=input_velocity,
-            dynamics=dynamics,
-        )
+        loads = _section_loads(self.case.structure, self.case.aero, float(speed))
+        if self.case.harvester is not None:
+            loads = _append(loads, self.case.harvester.loads())
+        return loads
 
     def mass_matrix(self) -> np.ndarray:
         """Total mass matrix on ``(h, alpha)``: structure plus apparent mass."""
