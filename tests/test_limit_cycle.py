@@ -213,3 +213,16 @@ def test_energy_residual_is_scaled_by_the_power_flow_not_its_net(request):
     assert result.status == "limit-cycle"
     assert result.power == {"P_h": 0.0, "P_alpha": 0.0}
     assert abs(result.energy_residual) < 1e-6
+
+
+def test_results_convert_and_cannot_be_changed(seed_qs):
+    result = limit_cycle(seed_qs, speed=2.1)
+    with pytest.raises(TypeError):
+        result.power["P_e"] = 0.0
+    with pytest.raises(ValueError):
+        result.cycle_y[0, 0] = 1.0
+    frame = result.to_pandas()
+    assert list(frame.columns) == list(seed_qs.state_labels)
+    assert frame.index[-1] == pytest.approx(result.period)
+    flutter_row = linear_flutter(seed_qs).to_pandas()
+    assert flutter_row["flutter_speed"] == pytest.approx(2.01674479074024, rel=1e-12)

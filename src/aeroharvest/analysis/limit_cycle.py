@@ -20,7 +20,9 @@ elsewhere it decays or grows at the rate of its critical eigenvalue, and that is
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 
@@ -145,8 +147,8 @@ class LimitCycle:
     growth_rate: float
     settings: CycleSettings
     period: float | None = None
-    amplitude: dict[str, float] = field(default_factory=dict)
-    power: dict[str, float] = field(default_factory=dict)
+    amplitude: Mapping[str, float] = field(default_factory=dict)
+    power: Mapping[str, float] = field(default_factory=dict)
     aerodynamic_power: float | None = None
     energy_residual: float | None = None
     return_residual: float | None = None
@@ -171,8 +173,8 @@ class LimitCycle:
             "message": self.message,
             "speed": self.speed,
             "period": self.period,
-            "amplitude": self.amplitude,
-            "power": self.power,
+            "amplitude": dict(self.amplitude),
+            "power": dict(self.power),
             "aerodynamic_power": self.aerodynamic_power,
             "energy_residual": self.energy_residual,
             "return_residual": self.return_residual,
@@ -203,6 +205,10 @@ class LimitCycle:
                 "case": json.dumps(self.case.to_dict()),
             },
         )
+
+    def to_pandas(self):
+        """As a ``pandas.DataFrame`` (through :meth:`to_xarray`)."""
+        return self.to_xarray().to_dataframe()
 
 
 class _Problem:
@@ -335,8 +341,8 @@ def _cycle_result(
         settings=settings,
         message=f"limit cycle, {how}{stable}",
         period=float(period),
-        amplitude=amplitude,
-        power=power,
+        amplitude=MappingProxyType(amplitude),
+        power=MappingProxyType(power),
         aerodynamic_power=aero_power,
         energy_residual=float((aero_power - dissipated) / aero_scale) if aero_scale else None,
         return_residual=return_residual,

@@ -130,6 +130,28 @@ class NonlinearFlutter:
             "case": self.case.to_dict(),
         }
 
+    def to_xarray(self):
+        """The scalar results as an ``xarray.Dataset`` of 0-d variables, settings in attributes."""
+        import json
+
+        import xarray as xr
+
+        data = self.to_dict()
+        scalars = {k: v for k, v in data.items() if isinstance(v, int | float) or v is None}
+        return xr.Dataset(
+            {k: ((), np.nan if v is None else float(v)) for k, v in scalars.items()},
+            attrs={
+                "status": self.status,
+                "message": self.message,
+                "settings": json.dumps(data["settings"], default=float),
+                "case": json.dumps(data["case"], default=float),
+            },
+        )
+
+    def to_pandas(self):
+        """The scalar results as a ``pandas.Series``."""
+        return self.to_xarray().to_pandas()
+
 
 def peak_objective(case: Case, speed: float, settings: SearchSettings) -> Evaluation:
     """Eq. (5) at one speed: simulate, take the last two peaks of the signal."""

@@ -88,6 +88,10 @@ class TimeHistory:
             },
         )
 
+    def to_pandas(self):
+        """As a ``pandas.DataFrame`` (through :meth:`to_xarray`)."""
+        return self.to_xarray().to_dataframe()
+
 
 def simulate(
     case: Case,

@@ -116,6 +116,10 @@ class EigenvalueSweep:
             attrs={"analysis": "eigenvalues", "case": repr(self.case.to_dict())},
         )
 
+    def to_pandas(self):
+        """As a ``pandas.DataFrame`` (through :meth:`to_xarray`)."""
+        return self.to_xarray().to_dataframe()
+
 
 def eigenvalue_sweep(case: Case, speeds: np.ndarray) -> EigenvalueSweep:
     """Eigenvalues of ``A(U)`` at every speed in ``speeds``, tracked by continuity.
@@ -240,6 +244,28 @@ class LinearFlutter:
             },
             "case": self.case.to_dict(),
         }
+
+    def to_xarray(self):
+        """The scalar results as an ``xarray.Dataset`` of 0-d variables, settings in attributes."""
+        import json
+
+        import xarray as xr
+
+        data = self.to_dict()
+        scalars = {k: v for k, v in data.items() if isinstance(v, int | float) or v is None}
+        return xr.Dataset(
+            {k: ((), np.nan if v is None else float(v)) for k, v in scalars.items()},
+            attrs={
+                "status": self.status,
+                "message": self.message,
+                "settings": json.dumps(data["settings"], default=float),
+                "case": json.dumps(data["case"], default=float),
+            },
+        )
+
+    def to_pandas(self):
+        """The scalar results as a ``pandas.Series``."""
+        return self.to_xarray().to_pandas()
 
 
 def _newton_hopf(stack: ImpedanceStack, speed: np.ndarray, omega: np.ndarray, rtol: float):

@@ -64,11 +64,22 @@ def _section_loads(structure, aero, speed: float) -> LinearLoads:
     """Structure plus aerodynamics at ``speed``, remembered: the points of a sweep often share
     both. Parameters are frozen (hashable) and the arrays read-only, so sharing is safe."""
     loads = _append(
-        LinearLoads(mass=structure.mass_matrix(), damping=structure.damping_matrix(),
-                    stiffness=structure.stiffness_matrix()),
-        _aerodynamic_loads(aero, speed))
-    for name in ("mass", "damping", "stiffness", "output", "input_displacement", "input_velocity",
-                 "dynamics"):
+        LinearLoads(
+            mass=structure.mass_matrix(),
+            damping=structure.damping_matrix(),
+            stiffness=structure.stiffness_matrix(),
+        ),
+        _aerodynamic_loads(aero, speed),
+    )
+    for name in (
+        "mass",
+        "damping",
+        "stiffness",
+        "output",
+        "input_displacement",
+        "input_velocity",
+        "dynamics",
+    ):
         getattr(loads, name).setflags(write=False)
     return loads
 
