@@ -27,4 +27,6 @@ def test_quick_reproduction_writes_every_figure_and_the_report(tmp_path):
     assert "## Investigation of the differences" in text and "literal c = b/2" in text
     assert re.search(r"\| Fig\. 3a \| flutter speed increases with kappa \|.*\| borne out \|", text)
     html = (tmp_path / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == len(names)
+    extras = {p.name for p in tmp_path.glob("extra_*.png")}
+    assert extras == {"extra_search_criterion.png"}
+    assert html.count("data:image/png;base64,") == len(names) + len(extras)

@@ -103,6 +103,29 @@ def plot_panels(
     return _save(fig, path)
 
 
+def plot_criterion(
+    speeds,
+    series: dict[str, np.ndarray],
+    hopf: float,
+    tolerance: float,
+    path: str | Path,
+    title: str = "",
+) -> Path:
+    """The paper's criterion against speed: where it falls below ``E``, beside the Hopf speed."""
+    fig, ax = _figure(figsize=(6.5, 4))
+    for name, values in series.items():
+        ax.semilogy(speeds, values, marker="o", ms=2, label=name)
+    ax.axhline(tolerance, color="k", ls="--", lw=0.8, label=f"E = {tolerance:g}")
+    ax.axvline(hopf, color="r", ls=":", lw=1.0, label=f"Hopf speed {hopf:.4f}")
+    ax.set_xlabel(label("speed"))
+    ax.set_ylabel("|D| / last peak")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    if title:
+        ax.set_title(title, fontsize=9)
+    return _save(fig, path)
+
+
 def plot_dataset(data, path: str | Path) -> Path:
     """Draw a saved dataset (time history, limit cycle or sweep) without recomputing."""
     kind = data.attrs.get("analysis", "")

@@ -182,6 +182,15 @@ def job_alternative(table: dict) -> dict:
     return {"flutter": result.speed, "divergence": result.divergence_speed}
 
 
+def job_criterion(table: dict, speed: float, search: dict) -> dict:
+    """Eq. (5)'s ingredients at one speed: the last peak and the difference of the last two."""
+    from aeroharvest.analysis.search import peak_objective
+
+    case = case_from_table(table, table["name"])
+    e = peak_objective(case, speed, SearchSettings(**search))
+    return {"difference": e.difference, "last_peak": e.last_peak}
+
+
 def _call(job):
     function, args = job
     return function(*args)
@@ -300,6 +309,16 @@ def study(settings: ReproduceSettings) -> dict:
     ]
     for e, t in sensitivity:
         add("sensitivity", job_search, case_to_table(qs), search | {"tolerance": e, "t_end": t})
+    criterion_speeds = s.grid(1.9, 2.2, 61)
+    for delta, tag in ((0.0, "lin"), (10.0, "nl")):
+        for u in criterion_speeds:
+            add(
+                f"criterion_{tag}",
+                job_criterion,
+                case_to_table(_with(qs, delta=delta)),
+                float(u),
+                search,
+            )
 
     started = time.perf_counter()
     results = run_jobs(jobs, s.workers, "reproduce")
@@ -327,6 +346,9 @@ def study(settings: ReproduceSettings) -> dict:
         "history": pick("history"),
         "alternatives": [(name, pick(f"alt:{name}")[0]) for name, _ in alternative_readings(qs)],
         "sensitivity": list(zip(sensitivity, pick("sensitivity"), strict=True)),
+        "criterion_speeds": criterion_speeds,
+        "criterion": {tag: pick(f"criterion_{tag}") for tag in ("lin", "nl")},
+        "hopf_seed": linear_flutter(qs).speed,
         "elapsed": elapsed,
         "settings": s,
     }
@@ -723,6 +745,31 @@ def draw(data: dict, out: Path) -> list[dict]:
                 bool(np.sign(pe[0]) == np.sign(first) and np.sign(pe[-1]) == np.sign(last)),
             )
         )
+    # Beyond the paper: why the searched speed is not the Hopf speed.
+    ratio = {
+        tag: np.abs(_column(rows, "difference") / _column(rows, "last_peak"))
+        for tag, rows in data["criterion"].items()
+    }
+    settings = data["settings"].search
+    plotting.plot_criterion(
+        data["criterion_speeds"],
+        {"linear (delta = 0)": ratio["lin"], "delta = 10": ratio["nl"]},
+        data["hopf_seed"],
+        settings.tolerance,
+        out / "extra_search_criterion.png",
+        title=f"Eq. (5) on the Sec. 4 case: |D| / last peak after t = {settings.t_end:g} "
+        f"from h = alpha = 0.1",
+    )
+    _save_netcdf(
+        out,
+        "extra_search_criterion",
+        {
+            "relative_difference_linear": (["speed"], ratio["lin"]),
+            "relative_difference_delta10": (["speed"], ratio["nl"]),
+        },
+        {"speed": data["criterion_speeds"]},
+        attrs | {"hopf_speed": data["hopf_seed"]},
+    )
     return findings
 
 
@@ -859,7 +906,20 @@ def write_report(data: dict, findings: list[dict], out: Path) -> tuple[Path, Pat
     for (e, t), r in data["sensitivity"]:
         searched = "not found" if r["search"] is None else f"{r['search']:.5f}"
         lines.append(f"| {e:g} | {t:g} | {searched} | {r['hopf']:.5f} |")
-    lines += ["", "## Figures", ""]
+    lines += [
+        "",
+        "Why (figure below): for the linear section `|D|/peak` after a finite time dips to zero only "
+        "at the Hopf speed, so the criterion holds in a window of width proportional to E around "
+        "it. With `delta = 10` the motion near the Hopf speed creeps slowly towards a small limit "
+        "cycle (the cycle's own attraction rate vanishes at a Hopf point), so `|D|/peak` is still "
+        "large after `t_end` and falls below E only some way above the Hopf speed; a looser E or "
+        'a longer run moves the crossing, which is the paper\'s "nonlinear flutter speed".',
+        "",
+        "![extra_search_criterion](extra_search_criterion.png)",
+        "",
+        "## Figures",
+        "",
+    ]
     pngs = sorted(out.glob("fig*.png"))
     for png in pngs:
         lines.append(f"![{png.stem}]({png.name})")
