@@ -221,21 +221,29 @@ def random_cases(draw):
     beta = draw(st.floats(1.0, 5.0))
     r_alpha = draw(st.floats(0.3, 0.8))
     x_alpha = draw(st.floats(0.0, 0.9)) * np.sqrt(beta) * r_alpha
-    structure = Structure(beta=beta, x_alpha=x_alpha, r_alpha=r_alpha,
-                          gamma=draw(st.floats(0.3, 3.0)), zeta_h=draw(st.floats(0.0, 0.2)),
-                          zeta_alpha=draw(st.floats(0.0, 0.2)))
+    structure = Structure(
+        beta=beta,
+        x_alpha=x_alpha,
+        r_alpha=r_alpha,
+        gamma=draw(st.floats(0.3, 3.0)),
+        zeta_h=draw(st.floats(0.0, 0.2)),
+        zeta_alpha=draw(st.floats(0.0, 0.2)),
+    )
     model = draw(st.sampled_from([QuasiSteadyAerodynamics, UnsteadyAerodynamics]))
     aero = model(mu=draw(st.floats(10.0, 200.0)), a=draw(st.floats(-0.6, 0.2)))
     harvester = None
     if draw(st.booleans()):
-        harvester = Harvester(kappa=draw(st.floats(0.0, 2e-5)),
-                              lam=10 ** draw(st.floats(6.0, 12.0)),
-                              eta=10 ** draw(st.floats(-9.0, -8.0)))
+        harvester = Harvester(
+            kappa=draw(st.floats(0.0, 2e-5)),
+            lam=10 ** draw(st.floats(6.0, 12.0)),
+            eta=10 ** draw(st.floats(-9.0, -8.0)),
+        )
     return Case(structure=structure, aero=aero, harvester=harvester)
 
 
-@settings(max_examples=40, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
 @given(case=random_cases())
 def test_flutter_of_random_cases_is_the_first_crossing_found_by_a_dense_scan(case):
     from aeroharvest import AeroelasticSystem

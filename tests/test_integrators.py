@@ -189,3 +189,28 @@ def test_without_a_writable_cache_the_generic_kernel_is_used(seed_qs, monkeypatc
     assert codegen.fixed_step_kernel(RK4, 5, 0) is None
     fallback = simulate(seed_qs, speed=2.1, t_end=20.0)
     np.testing.assert_array_equal(fallback.y, reference.y)
+
+
+@pytest.mark.parametrize("fixture,speed", [("seed_qs", 2.1), ("seed_unsteady", 2.4)])
+def test_generated_adaptive_kernel_gives_the_generic_kernels_bits(fixture, speed, request):
+    from aeroharvest.integrators import codegen, kernels
+
+    case = request.getfixturevalue(fixture)
+    matrix, cubic, y0 = _problem(case, speed)
+    bound = np.full(len(y0), 1e3)
+    options = (0.0, 500.0, 1e-9, 1e-12, 1e-2, np.inf, 10**7, bound)
+    fast = codegen.adaptive_kernel(RKF45, len(y0), 0)(matrix, cubic, y0, *options)
+    slow = kernels.integrate_adaptive(
+        matrix,
+        cubic,
+        0,
+        y0,
+        *options,
+        RKF45.matrix,
+        RKF45.weights,
+        RKF45.error_weights,
+        float(RKF45.error_order),
+    )
+    assert fast[3:] == slow[3:] and fast[0][fast[4] - 1] == 500.0
+    for a, b in zip(fast[:3], slow[:3], strict=True):
+        np.testing.assert_array_equal(a[: fast[4]], b[: slow[4]])

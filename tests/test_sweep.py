@@ -171,10 +171,23 @@ def test_dask_backend_gives_the_same_dataset(seed_qs, tmp_path):
         from aeroharvest.cli import main
 
         out = tmp_path / "dask.nc"
-        result = CliRunner().invoke(main, [
-            "sweep", "seed-quasi-steady", "--vary", "harvester.kappa=2e-06,5e-06,8e-06",
-            "--vary", "harvester.lam=1e8,0.48e9,2e9", "--scheduler", cluster.scheduler_address,
-            "--batch-size", "2", "--out", str(out)])
+        result = CliRunner().invoke(
+            main,
+            [
+                "sweep",
+                "seed-quasi-steady",
+                "--vary",
+                "harvester.kappa=2e-06,5e-06,8e-06",
+                "--vary",
+                "harvester.lam=1e8,0.48e9,2e9",
+                "--scheduler",
+                cluster.scheduler_address,
+                "--batch-size",
+                "2",
+                "--out",
+                str(out),
+            ],
+        )
         assert result.exit_code == 0, result.output
     xr.testing.assert_identical(remote, local)
     from_cli = xr.load_dataset(out)

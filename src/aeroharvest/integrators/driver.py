@@ -190,24 +190,43 @@ def integrate(
             if max_steps is None
             else int(check_range("max_steps", max_steps, at_least=1))
         )
-        t, y, f, status, saved, rejected = kernels.integrate_adaptive(
-            np.ascontiguousarray(matrix, dtype=float),
-            np.ascontiguousarray(cubic, dtype=float),
-            int(index),
-            y0.copy(),
-            0.0,
-            float(t_end),
-            float(rtol),
-            float(atol),
-            float(h0),
-            float(max_step if max_step is not None else np.inf),
-            limit,
-            bounds,
-            tab.matrix,
-            tab.weights,
-            tab.error_weights,
-            float(tab.error_order),
-        )
+        matrix = np.ascontiguousarray(matrix, dtype=float)
+        cubic = np.ascontiguousarray(cubic, dtype=float)
+        largest = float(max_step if max_step is not None else np.inf)
+        generated = codegen.adaptive_kernel(tab, len(y0), int(index))
+        if generated is not None:
+            t, y, f, status, saved, rejected = generated(
+                matrix,
+                cubic,
+                y0.copy(),
+                0.0,
+                float(t_end),
+                float(rtol),
+                float(atol),
+                float(h0),
+                largest,
+                limit,
+                bounds,
+            )
+        else:
+            t, y, f, status, saved, rejected = kernels.integrate_adaptive(
+                matrix,
+                cubic,
+                int(index),
+                y0.copy(),
+                0.0,
+                float(t_end),
+                float(rtol),
+                float(atol),
+                float(h0),
+                largest,
+                limit,
+                bounds,
+                tab.matrix,
+                tab.weights,
+                tab.error_weights,
+                float(tab.error_order),
+            )
         return Trajectory(
             t=t[:saved],
             y=y[:saved],

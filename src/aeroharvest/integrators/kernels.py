@@ -181,7 +181,8 @@ def integrate_adaptive(
         if steps >= max_steps:
             status = MAX_STEPS
             break
-        if t + h > t_end:
+        last = t + h >= t_end
+        if last:
             h = t_end - t
         rk_step(matrix, cubic, index, y, f, h, tab_a, tab_b, tab_e, stages, y_new, err)
         norm = 0.0
@@ -192,7 +193,7 @@ def integrate_adaptive(
         if not np.isfinite(norm):
             norm = 1e10
         if norm <= 1.0:
-            t = t + h
+            t = t_end if last else t + h  # land on t_end exactly, not an ulp short of it
             steps += 1
             for j in range(n):
                 y[j] = y_new[j]
