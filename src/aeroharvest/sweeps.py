@@ -13,7 +13,6 @@ and the partial store removed. A point that fails records its status and message
 from __future__ import annotations
 
 import hashlib
-import itertools
 import json
 import math
 import os
@@ -477,8 +476,3 @@ def parse_range(text: str, *, log: bool = False) -> np.ndarray:
         raise ParameterError(
             f"{text!r} is not start:stop:count or a comma-separated list of numbers"
         ) from None
-
-
-def _points(plan: SweepPlan) -> Iterable[dict]:  # pragma: no cover - convenience for users
-    for combo in itertools.product(*plan.values):
-        yield dict(zip(plan.keys, combo, strict=True))
