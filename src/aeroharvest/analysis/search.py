@@ -132,21 +132,9 @@ class NonlinearFlutter:
 
     def to_xarray(self):
         """The scalar results as an ``xarray.Dataset`` of 0-d variables, settings in attributes."""
-        import json
+        from aeroharvest.analysis.conversion import scalar_dataset
 
-        import xarray as xr
-
-        data = self.to_dict()
-        scalars = {k: v for k, v in data.items() if isinstance(v, int | float) or v is None}
-        return xr.Dataset(
-            {k: ((), np.nan if v is None else float(v)) for k, v in scalars.items()},
-            attrs={
-                "status": self.status,
-                "message": self.message,
-                "settings": json.dumps(data["settings"], default=float),
-                "case": json.dumps(data["case"], default=float),
-            },
-        )
+        return scalar_dataset(self.to_dict(), self.status, self.message)
 
     def to_pandas(self):
         """The scalar results as a ``pandas.Series``."""

@@ -17,15 +17,7 @@ from aeroharvest.model.case import Case
 from aeroharvest.model.loads import LinearLoads
 from aeroharvest.model.system import AeroelasticSystem, assemble_state_matrix
 
-_FIELDS = (
-    "mass",
-    "damping",
-    "stiffness",
-    "output",
-    "input_displacement",
-    "input_velocity",
-    "dynamics",
-)
+_FIELDS = LinearLoads.FIELDS
 
 
 @dataclass(frozen=True, eq=False)

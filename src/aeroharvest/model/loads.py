@@ -14,6 +14,7 @@ the well-scaled flutter refinement works with.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -33,6 +34,23 @@ class LinearLoads:
     input_displacement: np.ndarray = field(default_factory=lambda: _empty(0, 2))
     input_velocity: np.ndarray = field(default_factory=lambda: _empty(0, 2))
     dynamics: np.ndarray = field(default_factory=lambda: _empty(0, 0))
+
+    #: The matrices, in order.
+    FIELDS: ClassVar[tuple[str, ...]] = (
+        "mass",
+        "damping",
+        "stiffness",
+        "output",
+        "input_displacement",
+        "input_velocity",
+        "dynamics",
+    )
+
+    def read_only(self) -> LinearLoads:
+        """These loads with every array made read-only (safe to share)."""
+        for name in self.FIELDS:
+            getattr(self, name).setflags(write=False)
+        return self
 
     @property
     def internal_state_count(self) -> int:

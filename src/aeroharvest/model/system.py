@@ -29,17 +29,7 @@ def _aerodynamic_loads(aero, speed: float) -> LinearLoads:
     Parameters are frozen (hashable) and the arrays are made read-only, so sharing is safe.
     """
     loads = aero.loads(speed)
-    for name in (
-        "mass",
-        "damping",
-        "stiffness",
-        "output",
-        "input_displacement",
-        "input_velocity",
-        "dynamics",
-    ):
-        getattr(loads, name).setflags(write=False)
-    return loads
+    return loads.read_only()
 
 
 def _append(loads: LinearLoads, part: LinearLoads) -> LinearLoads:
@@ -71,17 +61,7 @@ def _section_loads(structure, aero, speed: float) -> LinearLoads:
         ),
         _aerodynamic_loads(aero, speed),
     )
-    for name in (
-        "mass",
-        "damping",
-        "stiffness",
-        "output",
-        "input_displacement",
-        "input_velocity",
-        "dynamics",
-    ):
-        getattr(loads, name).setflags(write=False)
-    return loads
+    return loads.read_only()
 
 
 def assemble_state_matrix(
