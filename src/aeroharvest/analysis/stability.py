@@ -295,21 +295,20 @@ def _divergence_batch(stack: ImpedanceStack, settings: FlutterSettings) -> np.nd
         - quadratic[:, 0, 1] * constant[:, 1, 0]
     )
     c = np.linalg.det(constant)
-    out = np.full(n, np.nan)
-    for k in range(n):
-        roots = (
-            np.roots([a[k], b[k], c[k]])
-            if abs(a[k]) > 1e-300
-            else (np.array([-c[k] / b[k]]) if b[k] != 0 else np.array([]))
-        )
-        speeds = sorted(
-            np.sqrt(r.real)
-            for r in np.atleast_1d(roots)
-            if abs(r.imag) <= 1e-12 * abs(r) and r.real > 0
-        )
-        speeds = [u for u in speeds if settings.min_speed <= u <= settings.max_speed]
-        if speeds:
-            out[k] = speeds[0]
+    # Roots in w = U^2 of a w^2 + b w + c, for all cases at once, in the cancellation-free form
+    # q = -(b + sign(b) sqrt(b^2 - 4ac)) / 2, w = q / a and c / q (w = -c / b when a = 0).
+    with np.errstate(divide="ignore", invalid="ignore"):
+        root = np.sqrt((b * b - 4.0 * a * c).astype(complex))
+        q = -0.5 * (b + np.where(b >= 0, 1.0, -1.0) * root)
+        quadratic = np.abs(a) > 1e-300
+        first = np.where(quadratic, q / a, -c / b)
+        second = np.where(quadratic, c / q, np.nan)
+    roots = np.stack([first, second], axis=1)
+    real = np.isfinite(roots) & (np.abs(roots.imag) <= 1e-12 * np.abs(roots)) & (roots.real > 0)
+    speeds = np.sqrt(np.where(real, roots.real, np.inf))
+    speeds[(speeds < settings.min_speed) | (speeds > settings.max_speed)] = np.inf
+    out = speeds.min(axis=1)
+    out[~np.isfinite(out)] = np.nan
     return out
 
 

@@ -15,9 +15,36 @@ import numpy as np
 
 from aeroharvest.model.case import Case
 from aeroharvest.model.loads import LinearLoads
-from aeroharvest.model.system import AeroelasticSystem, assemble_state_matrix
+from aeroharvest.model.system import assemble_state_matrix, section_loads
 
 _FIELDS = LinearLoads.FIELDS
+
+
+def _append_constant(coefficients: dict, parts: list[LinearLoads]) -> dict:
+    """Append a speed-independent part (one per case) to stacked coefficients, as
+    :func:`aeroharvest.model.system._append` does for one case."""
+    part = {name: np.array([getattr(p, name) for p in parts]) for name in _FIELDS}
+    out = {}
+    for name in ("mass", "damping", "stiffness"):
+        c0, c1, c2 = coefficients[name]
+        out[name] = (c0 + part[name], c1, c2)
+    for name, axis in (("output", -1), ("input_displacement", -2), ("input_velocity", -2)):
+        zero = np.zeros_like(part[name])
+        out[name] = tuple(
+            np.concatenate([c, p], axis=axis)
+            for c, p in zip(coefficients[name], (part[name], zero, zero), strict=True)
+        )
+    n, m = len(parts), coefficients["dynamics"][0].shape[-1]
+    k = part["dynamics"].shape[-1]
+    dynamics = []
+    for c, p in zip(coefficients["dynamics"], (part["dynamics"], None, None), strict=True):
+        block = np.zeros((n, m + k, m + k))
+        block[:, :m, :m] = c
+        if p is not None:
+            block[:, m:, m:] = p
+        dynamics.append(block)
+    out["dynamics"] = tuple(dynamics)
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -28,21 +55,36 @@ class ImpedanceStack:
 
     @classmethod
     def from_cases(cls, cases: list[Case]) -> ImpedanceStack:
-        """Stack ``cases`` (one state layout); raises ValueError if the layouts differ."""
+        """Stack ``cases`` (one state layout); raises ValueError if the layouts differ.
+
+        The section (structure and aerodynamics) is expanded in ``U`` once per distinct section;
+        the harvester, which does not depend on ``U``, is appended to all cases at once.
+        """
         layouts = {case.state_labels for case in cases}
         if len(layouts) != 1:
             raise ValueError(f"cases have different state layouts: {sorted(layouts)}")
-        samples = {name: [] for name in _FIELDS}
-        for case in cases:
-            system = AeroelasticSystem(case)
-            at = [system.combined_loads(u) for u in (0.0, 1.0, -1.0)]
-            for name in _FIELDS:
-                x0, xp, xm = (getattr(a, name) for a in at)
-                samples[name].append((x0, 0.5 * (xp - xm), 0.5 * (xp + xm) - x0))
+        keys = [(case.structure, case.aero) for case in cases]
+        distinct = list(dict.fromkeys(keys))
+        where = {key: k for k, key in enumerate(distinct)}
+        index = np.array([where[key] for key in keys])
+        expansions = []
+        for structure, aero in distinct:
+            at = [section_loads(structure, aero, u) for u in (0.0, 1.0, -1.0)]
+            expansions.append(
+                {
+                    name: (x0, 0.5 * (xp - xm), 0.5 * (xp + xm) - x0)
+                    for name in _FIELDS
+                    for x0, xp, xm in [tuple(getattr(a, name) for a in at)]
+                }
+            )
         coefficients = {
-            name: tuple(np.array([c[k] for c in samples[name]]) for k in range(3))
+            name: tuple(np.array([e[name][k] for e in expansions])[index] for k in range(3))
             for name in _FIELDS
         }
+        if cases[0].harvester is not None:
+            coefficients = _append_constant(
+                coefficients, [case.harvester.loads() for case in cases]
+            )
         return cls(coefficients)
 
     def __len__(self) -> int:

@@ -50,7 +50,7 @@ def _append(loads: LinearLoads, part: LinearLoads) -> LinearLoads:
 
 
 @functools.lru_cache(maxsize=4096)
-def _section_loads(structure, aero, speed: float) -> LinearLoads:
+def section_loads(structure, aero, speed: float) -> LinearLoads:
     """Structure plus aerodynamics at ``speed``, remembered: the points of a sweep often share
     both. Parameters are frozen (hashable) and the arrays read-only, so sharing is safe."""
     loads = _append(
@@ -123,7 +123,7 @@ class AeroelasticSystem:
     def combined_loads(self, speed: float) -> LinearLoads:
         """Structure and every part at ``speed`` as one :class:`LinearLoads` (internal states of
         the parts concatenated in state order)."""
-        loads = _section_loads(self.case.structure, self.case.aero, float(speed))
+        loads = section_loads(self.case.structure, self.case.aero, float(speed))
         if self.case.harvester is not None:
             loads = _append(loads, self.case.harvester.loads())
         return loads
