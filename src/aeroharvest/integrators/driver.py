@@ -67,24 +67,13 @@ def integrate_fixed_step(
     cubic = np.ascontiguousarray(cubic, dtype=float)
     y0 = np.ascontiguousarray(y0, dtype=float)
     bounds = _bound_vector(len(y0), bound)
+    run = (y0, float(t0), float(dt), n_steps, int(save_every), bounds)
     generated = codegen.fixed_step_kernel(tableau, len(y0), int(index))
     if generated is not None:
-        t, y, f, status, saved = generated(
-            matrix, cubic, y0, float(t0), float(dt), n_steps, int(save_every), bounds
-        )
-    else:
+        t, y, f, status, saved = generated(matrix, cubic, *run)
+    else:  # the generic kernel: same arguments plus the index and the tableau
         t, y, f, status, saved = kernels.integrate_fixed(
-            matrix,
-            cubic,
-            int(index),
-            y0,
-            float(t0),
-            float(dt),
-            n_steps,
-            int(save_every),
-            bounds,
-            tableau.matrix,
-            tableau.weights,
+            matrix, cubic, int(index), *run, tableau.matrix, tableau.weights
         )
     steps = int(round((t[saved - 1] - t0) / dt))
     return Trajectory(
@@ -193,35 +182,26 @@ def integrate(
         matrix = np.ascontiguousarray(matrix, dtype=float)
         cubic = np.ascontiguousarray(cubic, dtype=float)
         largest = float(max_step if max_step is not None else np.inf)
+        run = (
+            y0.copy(),
+            0.0,
+            float(t_end),
+            float(rtol),
+            float(atol),
+            float(h0),
+            largest,
+            limit,
+            bounds,
+        )
         generated = codegen.adaptive_kernel(tab, len(y0), int(index))
         if generated is not None:
-            t, y, f, status, saved, rejected = generated(
-                matrix,
-                cubic,
-                y0.copy(),
-                0.0,
-                float(t_end),
-                float(rtol),
-                float(atol),
-                float(h0),
-                largest,
-                limit,
-                bounds,
-            )
-        else:
+            t, y, f, status, saved, rejected = generated(matrix, cubic, *run)
+        else:  # the generic kernel: same arguments plus the index and the tableau
             t, y, f, status, saved, rejected = kernels.integrate_adaptive(
                 matrix,
                 cubic,
                 int(index),
-                y0.copy(),
-                0.0,
-                float(t_end),
-                float(rtol),
-                float(atol),
-                float(h0),
-                largest,
-                limit,
-                bounds,
+                *run,
                 tab.matrix,
                 tab.weights,
                 tab.error_weights,
