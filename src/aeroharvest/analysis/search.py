@@ -19,6 +19,7 @@ Hopf speed.
 
 from __future__ import annotations
 
+from collections.abc import Generator
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -190,28 +191,35 @@ def nonlinear_flutter_search(
         )
     hopf = linear_flutter(case).speed
     evaluations: list[Evaluation] = []
+    steps = search_steps(settings)
+    try:
+        speed = next(steps)
+        while True:
+            e = peak_objective(case, speed, settings)
+            evaluations.append(e)
+            if progress is not None:
+                progress(e)
+            speed = steps.send(e)
+    except StopIteration as stop:
+        found, status, message = stop.value
+    return NonlinearFlutter(
+        case=case,
+        speed=found,
+        hopf_speed=hopf,
+        status=status,
+        message=message,
+        settings=settings,
+        evaluations=tuple(evaluations),
+    )
 
-    def evaluate(u: float) -> Evaluation:
-        e = peak_objective(case, u, settings)
-        evaluations.append(e)
-        if progress is not None:
-            progress(e)
-        return e
 
-    def done(speed, status, message):
-        return NonlinearFlutter(
-            case=case,
-            speed=speed,
-            hopf_speed=hopf,
-            status=status,
-            message=message,
-            settings=settings,
-            evaluations=tuple(evaluations),
-        )
-
-    first = evaluate(settings.start_speed)
+def search_steps(settings: SearchSettings) -> Generator[float, Evaluation, tuple]:
+    """The search's logic alone: yields each speed to evaluate, is sent its :class:`Evaluation`,
+    and returns ``(speed, status, message)``. Whoever runs the simulations (one case at a time,
+    or many cases in lock-step on the batch kernel) drives it, so the logic exists once."""
+    first = yield settings.start_speed
     if first.objective <= 0:
-        return done(
+        return (
             None,
             "fired-at-start",
             f"the criterion already holds at the start speed {settings.start_speed:g}; "
@@ -221,7 +229,7 @@ def nonlinear_flutter_search(
     high = None
     count = int(np.floor((settings.max_speed - settings.start_speed) / settings.speed_step))
     for k in range(1, count + 1):
-        e = evaluate(settings.start_speed + k * settings.speed_step)
+        e = yield settings.start_speed + k * settings.speed_step
         if e.objective <= 0:
             high = e
             break
@@ -230,7 +238,7 @@ def nonlinear_flutter_search(
             # The window's width scales with E, so this bisection goes on below speed_tol.
             lo, hi = low, e
             while hi.speed - lo.speed > 1e-13 * hi.speed:
-                mid = evaluate(0.5 * (lo.speed + hi.speed))
+                mid = yield 0.5 * (lo.speed + hi.speed)
                 if mid.objective <= 0:
                     high = mid
                     break
@@ -245,18 +253,18 @@ def nonlinear_flutter_search(
                 break
         low = e
     if high is None:
-        return done(
+        return (
             None,
             "not-found",
             f"the criterion never held up to search.max_speed = {settings.max_speed:g}",
         )
     while high.speed - low.speed > settings.speed_tol:
-        mid = evaluate(0.5 * (low.speed + high.speed))
+        mid = yield 0.5 * (low.speed + high.speed)
         if mid.objective <= 0:
             high = mid
         else:
             low = mid
-    return done(
+    return (
         high.speed,
         "found",
         f"|D| <= E first at {high.speed:.8g} (bracket width {high.speed - low.speed:.1e})",
