@@ -5,7 +5,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from aeroharvest import AeroelasticSystem, ParameterError
+from aeroharvest import AeroelasticSystem, ParameterError, simulate
+from aeroharvest.analysis.peaks import peaks
 from aeroharvest.analysis.simulate import state_bounds
 from aeroharvest.integrators import integrate
 from aeroharvest.integrators.batch import integrate_batch
@@ -125,3 +126,112 @@ def test_invalid_options_are_refused(seed_qs):
         integrate_batch(matrices, g, np.zeros((3, 5)), dt=0.1, n_steps=10, window=5)
     with pytest.raises(ParameterError, match="matrices has shape"):
         integrate_batch(np.zeros((2, 5, 4)), g, y0, dt=0.1, n_steps=10, window=5)
+
+
+# Peak tracking: seed case (delta = 10) below and above flutter, and a linear (delta = 0) case
+# growing past a displacement bound of 1 (it stops at step 8990 of 10000). Shared bound, so the
+# seed runs (amplitudes < 0.2) complete.
+PEAK_BOUND = 1.0
+PEAK_T_END = 200.0
+
+
+def _peak_setups(case):
+    linear = _with(case, delta=0.0)
+    return [(case, 1.9), (case, 2.05), (case, 2.1), (case, 2.3), (linear, 2.5)]
+
+
+def _last_two(t, x, dx):
+    """Count and last two peaks (value, time; nan where fewer) as ``peaks`` finds them."""
+    found = peaks(t, x, dx)
+    pad = np.full(2, np.nan)
+    values = np.concatenate([pad, found.values])[::-1]
+    times = np.concatenate([pad, found.times])[::-1]
+    return len(found), values[0], times[0], values[1], times[1]
+
+
+def _batch_peaks(batch, t):
+    return (
+        batch.peak_count[t],
+        batch.last_peak[t],
+        batch.last_peak_time[t],
+        batch.previous_peak[t],
+        batch.previous_peak_time[t],
+    )
+
+
+def _assert_same_peaks(got, expected):
+    assert got[0] == expected[0]
+    np.testing.assert_allclose(got[1:], expected[1:], rtol=1e-12, atol=0.0)
+
+
+@pytest.mark.parametrize("label", ["h", "alpha", "v"])
+def test_peaks_are_those_of_the_single_trajectory_history(seed_qs, label):
+    setups = _peak_setups(seed_qs)
+    signal = seed_qs.state_labels.index(label)
+    matrices, cubics, starts = _problems(setups)
+    n_steps = int(round(PEAK_T_END / DT))
+    batch = integrate_batch(
+        matrices,
+        cubics,
+        starts,
+        dt=DT,
+        n_steps=n_steps,
+        window=WINDOW,
+        bound=state_bounds(seed_qs, PEAK_BOUND),
+        block=2,
+        signal=signal,
+    )
+    assert batch.signal == signal
+    assert list(batch.status) == [SUCCESS] * 4 + [OUT_OF_BOUNDS]
+    for t, (case, speed) in enumerate(setups):
+        run = simulate(case, speed=speed, t_end=PEAK_T_END, dt=DT, displacement_bound=PEAK_BOUND)
+        assert run.status == ("completed" if t < 4 else "out-of-bounds")
+        assert batch.steps[t] == run.settings["steps"] == len(run.t) - 1
+        expected = _last_two(run.t, run.y[:, signal], run.derivative[:, signal])
+        assert expected[0] >= 2
+        _assert_same_peaks(_batch_peaks(batch, t), expected)
+    # The stopped run: the peaks of the unbounded run's history up to the step where it stopped.
+    stop = int(batch.steps[4])
+    assert stop < n_steps
+    free = simulate(setups[4][0], speed=2.5, t_end=PEAK_T_END, dt=DT)
+    assert free.success
+    part = slice(0, stop + 1)
+    truncated = _last_two(free.t[part], free.y[part, signal], free.derivative[part, signal])
+    _assert_same_peaks(_batch_peaks(batch, 4), truncated)
+    assert batch.peak_count[4] < len(peaks(free.t, free.y[:, signal], free.derivative[:, signal]))
+
+
+def test_peak_tracking_changes_nothing_else_and_short_runs_give_nan(seed_qs):
+    setups = _peak_setups(seed_qs)
+    matrices, cubics, starts = _problems(setups)
+    bound = state_bounds(seed_qs, PEAK_BOUND)
+    options = dict(dt=DT, n_steps=STEPS, window=WINDOW, bound=bound, block=4)
+    plain = integrate_batch(matrices, cubics, starts, **options)
+    tracked = integrate_batch(matrices, cubics, starts, signal=0, **options)
+    assert plain.signal is None and plain.peak_count is None and plain.last_peak is None
+    for name in ("final_state", "max_abs", "mean_square", "status", "steps"):
+        np.testing.assert_array_equal(getattr(tracked, name), getattr(plain, name))
+    # Up to t = 15 the plunge has one peak (near t = 9.5 and 10.2): nan for the previous one.
+    short_steps = 750
+    short = integrate_batch(
+        matrices, cubics, starts, dt=DT, n_steps=short_steps, window=10, bound=bound, signal=0
+    )
+    assert list(short.peak_count) == [1] * len(setups)
+    assert np.isfinite(short.last_peak).all() and np.isfinite(short.last_peak_time).all()
+    assert np.isnan(short.previous_peak).all() and np.isnan(short.previous_peak_time).all()
+    for t, (case, speed) in enumerate(setups):
+        run = simulate(
+            case, speed=speed, t_end=short_steps * DT, dt=DT, displacement_bound=PEAK_BOUND
+        )
+        _assert_same_peaks(
+            _batch_peaks(short, t), _last_two(run.t, run.y[:, 0], run.derivative[:, 0])
+        )
+
+
+@pytest.mark.parametrize("signal", [-1, 5, 1.0, True])
+def test_invalid_signal_is_refused(seed_qs, signal):
+    system = AeroelasticSystem(seed_qs)
+    matrices = system.state_matrices(np.array([1.0, 2.0]))
+    g, y0 = system.cubic_vector(), system.initial_state()
+    with pytest.raises(ParameterError, match="signal"):
+        integrate_batch(matrices, g, y0, dt=0.1, n_steps=10, window=5, signal=signal)

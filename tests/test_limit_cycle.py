@@ -182,18 +182,25 @@ from hypothesis import strategies as st  # noqa: E402
 
 
 @settings(max_examples=12, deadline=None, derandomize=True)
-@given(fraction=st.floats(0.02, 0.9), delta=st.floats(1.0, 40.0), kappa=st.floats(0.0, 1e-5),
-       preset=st.sampled_from(["seed-quasi-steady", "seed-unsteady"]))
-def test_mean_powers_are_never_negative_and_balance_the_aerodynamic_work(fraction, delta, kappa,
-                                                                         preset):
+@given(
+    fraction=st.floats(0.02, 0.9),
+    delta=st.floats(1.0, 40.0),
+    kappa=st.floats(0.0, 1e-5),
+    preset=st.sampled_from(["seed-quasi-steady", "seed-unsteady"]),
+)
+def test_mean_powers_are_never_negative_and_balance_the_aerodynamic_work(
+    fraction, delta, kappa, preset
+):
     # Speeds between the Hopf and the static divergence speed: past divergence, pitch (which has
     # no hardening) runs away and there is no cycle.
     from aeroharvest import Harvester, load_case
 
     base = load_case(preset)
     case = dataclasses.replace(
-        base, structure=dataclasses.replace(base.structure, delta=delta),
-        harvester=Harvester(kappa=kappa, lam=0.48e9, eta=3.66e-9))
+        base,
+        structure=dataclasses.replace(base.structure, delta=delta),
+        harvester=Harvester(kappa=kappa, lam=0.48e9, eta=3.66e-9),
+    )
     linear = linear_flutter(case)
     speed = linear.speed + fraction * (linear.divergence_speed - linear.speed)
     result = limit_cycle(case, speed=speed)

@@ -211,3 +211,17 @@ def test_response_sweep_uses_the_batch_kernel_and_matches_single_runs(seed_qs):
     assert data["amplitude_h"].values[1, 1] == pytest.approx(expected_h, rel=1e-12)
     with pytest.raises(ParameterError, match="whole number of steps"):
         sweep(seed_qs, vary, "response", settings={"window": 40.01}, progress=False)
+
+
+def test_search_sweep_runs_in_lock_step_and_equals_single_searches(seed_qs):
+    from aeroharvest.analysis.search import SearchSettings, nonlinear_flutter_search
+
+    vary = {"harvester.kappa": [3e-6, 7e-6], "harvester.lam": [0.48e9, 1.5e9]}
+    data = sweep(seed_qs, vary, "search", settings={"t_end": 300.0}, progress=False)
+    for i, kappa in enumerate(vary["harvester.kappa"]):
+        for j, lam in enumerate(vary["harvester.lam"]):
+            case = with_overrides(seed_qs, [f"harvester.kappa={kappa!r}", f"harvester.lam={lam!r}"])
+            single = nonlinear_flutter_search(case, SearchSettings(t_end=300.0))
+            assert data["nonlinear_flutter_speed"].values[i, j] == single.speed
+            assert data["hopf_speed"].values[i, j] == single.hopf_speed
+            assert data["status"].values[i, j] == single.status

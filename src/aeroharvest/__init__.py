@@ -15,7 +15,12 @@ from __future__ import annotations
 
 from aeroharvest.analysis.limit_cycle import CycleSettings, LimitCycle, limit_cycle
 from aeroharvest.analysis.response import ResponseSettings, response_batch
-from aeroharvest.analysis.search import NonlinearFlutter, SearchSettings, nonlinear_flutter_search
+from aeroharvest.analysis.search import (
+    NonlinearFlutter,
+    SearchSettings,
+    nonlinear_flutter_search,
+    nonlinear_flutter_search_batch,
+)
 from aeroharvest.analysis.simulate import TimeHistory
 from aeroharvest.analysis.simulate import simulate as _simulate
 from aeroharvest.analysis.stability import (
@@ -74,6 +79,7 @@ __all__ = [
     "limit_cycle",
     "linear_flutter_batch",
     "nonlinear_flutter_search",
+    "nonlinear_flutter_search_batch",
     "response_batch",
     "sweep",
     "PRESETS",

@@ -31,7 +31,7 @@ from aeroharvest.validation import ParameterError, check_choice
 
 QUANTITIES = ("flutter", "search", "lco", "response")
 #: Points per task by default: enough work to pay for a task's overhead.
-DEFAULT_BATCH = {"flutter": 512, "search": 1, "lco": 8, "response": 1024}
+DEFAULT_BATCH = {"flutter": 512, "search": 256, "lco": 8, "response": 1024}
 
 
 def _quantity_variables(case: Case, quantity: str) -> list[str]:
@@ -172,6 +172,22 @@ def run_batch(plan: SweepPlan, indices: list[int]) -> list[tuple[int, dict]]:
         ):
             rows[flat] = row
         cases = {}
+    if plan.quantity == "search" and cases and settings.method == "rk4":
+        from aeroharvest.analysis.search import nonlinear_flutter_search_batch
+
+        try:
+            for flat, r in zip(
+                cases, nonlinear_flutter_search_batch(list(cases.values()), settings), strict=True
+            ):
+                rows[flat] = {
+                    "nonlinear_flutter_speed": r.speed,
+                    "hopf_speed": r.hopf_speed,
+                    "status": r.status,
+                    "message": r.message,
+                }
+            cases = {}
+        except Exception:  # noqa: BLE001 - fall back to one point at a time, to isolate failures
+            pass
     if plan.quantity == "flutter" and cases:
         try:
             for flat, result in zip(
@@ -272,6 +288,13 @@ def _parse_values(key: str, values) -> tuple[float, ...]:
     return tuple(float(v) for v in array)
 
 
+def _in_process(plan: SweepPlan) -> bool:
+    """Quantities whose batches run on the parallel batch kernel, which uses every core itself."""
+    return plan.quantity == "response" or (
+        plan.quantity == "search" and plan.settings.get("method", "rk4") == "rk4"
+    )
+
+
 def make_plan(
     case: Case, vary: Mapping[str, Iterable[float]], quantity: str, settings: Mapping | None = None
 ) -> SweepPlan:
@@ -363,7 +386,8 @@ def sweep(
     ----------
     quantity
         ``"flutter"`` (linear flutter speed and frequency, vectorised over each batch),
-        ``"search"`` (the paper's nonlinear flutter speed beside the Hopf speed), ``"lco"``
+        ``"search"`` (the paper's nonlinear flutter speed beside the Hopf speed; with RK4, the
+        points of a batch search in lock-step on the batch kernel), ``"lco"``
         (period, amplitudes, mean powers of the closed cycle) or ``"response"`` (windowed mean
         powers and amplitudes of a run from the initial conditions, all points of a batch advanced
         together by the parallel batch RK4 kernel).
@@ -434,7 +458,7 @@ def sweep(
             futures = client.map(run_batch, [plan] * len(batches), batches, pure=False)
             for future in dask_completed(futures):
                 arrived(future.result())
-        elif (workers or os.cpu_count() or 1) == 1 or len(batches) <= 1 or quantity == "response":
+        elif (workers or os.cpu_count() or 1) == 1 or len(batches) <= 1 or _in_process(plan):
             # (the response kernel runs on all cores itself: one process is enough)
             for batch in batches:
                 arrived(run_batch(plan, batch))

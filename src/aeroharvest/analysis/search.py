@@ -269,3 +269,105 @@ def search_steps(settings: SearchSettings) -> Generator[float, Evaluation, tuple
         "found",
         f"|D| <= E first at {high.speed:.8g} (bracket width {high.speed - low.speed:.1e})",
     )
+
+
+def _evaluate_many(
+    cases: list[Case], speeds: list[float], settings: SearchSettings
+) -> list[Evaluation]:
+    """Eq. (5) for many ``(case, speed)`` at once: on the batch RK4 kernel, which tracks the last
+    two peaks of the signal in place of a time history; other integrators one run at a time."""
+    if settings.method != "rk4":
+        return [peak_objective(c, u, settings) for c, u in zip(cases, speeds, strict=True)]
+    layouts: dict[tuple, list[int]] = {}
+    for k, case in enumerate(cases):
+        layouts.setdefault(case.state_labels, []).append(k)
+    if len(layouts) > 1:  # one kernel call per state layout
+        out: list[Evaluation | None] = [None] * len(cases)
+        for group in layouts.values():
+            found = _evaluate_many([cases[k] for k in group], [speeds[k] for k in group], settings)
+            for k, e in zip(group, found, strict=True):
+                out[k] = e
+        return out
+    from aeroharvest.analysis.simulate import STATUS_NAMES, state_bounds
+    from aeroharvest.integrators.batch import integrate_batch
+    from aeroharvest.model import AeroelasticSystem
+
+    systems = [AeroelasticSystem(c) for c in cases]
+    steps = int(round(settings.t_end / settings.dt))
+    if steps < 1 or abs(steps * settings.dt - settings.t_end) > 1e-9 * max(1.0, settings.t_end):
+        raise ParameterError(
+            f"search.dt = {settings.dt!r} must divide search.t_end = "
+            f"{settings.t_end!r} into a whole number of steps"
+        )
+    result = integrate_batch(
+        np.array([s.state_matrix(u) for s, u in zip(systems, speeds, strict=True)]),
+        np.array([s.cubic_vector() for s in systems]),
+        np.array([s.initial_state() for s in systems]),
+        dt=settings.dt,
+        n_steps=steps,
+        window=1,
+        bound=state_bounds(cases[0]),
+        index=systems[0].cubic_index,
+        signal=systems[0].index(settings.signal),
+    )
+    out = []
+    for k, speed in enumerate(speeds):
+        status = STATUS_NAMES[int(result.status[k])]
+        if status != "completed":
+            out.append(Evaluation(speed, np.inf, np.inf, np.nan, status))
+        elif result.peak_count[k] < 2:
+            out.append(Evaluation(speed, np.inf, np.nan, np.nan, "fewer than two peaks"))
+        else:
+            last, before = float(result.last_peak[k]), float(result.previous_peak[k])
+            allowed = settings.tolerance * (abs(last) if settings.relative else 1.0)
+            out.append(Evaluation(speed, abs(last - before) - allowed, last - before, last, status))
+    return out
+
+
+def nonlinear_flutter_search_batch(
+    cases: list[Case], settings: SearchSettings | None = None, progress=None
+) -> list[NonlinearFlutter]:
+    """:func:`nonlinear_flutter_search` for many cases in lock-step: at each
+    round, every case still searching runs its next speed, all on the batch kernel together.
+
+    ``progress``, if given, is called with ``(cases finished, cases)`` after each round.
+    """
+    from aeroharvest.analysis.stability import linear_flutter_batch
+
+    settings = settings or SearchSettings()
+    cases = list(cases)
+    for case in cases:
+        if settings.signal not in case.state_labels:
+            raise ParameterError(
+                f"search.signal = {settings.signal!r} is not a state: choose "
+                f"one of {', '.join(case.state_labels)}"
+            )
+    hopf = [r.speed for r in linear_flutter_batch(cases)]
+    searches = [search_steps(settings) for _ in cases]
+    pending = {i: next(s) for i, s in enumerate(searches)}
+    evaluations: dict[int, list[Evaluation]] = {i: [] for i in range(len(cases))}
+    outcome: dict[int, tuple] = {}
+    while pending:
+        order = list(pending)
+        found = _evaluate_many([cases[i] for i in order], [pending[i] for i in order], settings)
+        for i, e in zip(order, found, strict=True):
+            evaluations[i].append(e)
+            try:
+                pending[i] = searches[i].send(e)
+            except StopIteration as stop:
+                outcome[i] = stop.value
+                del pending[i]
+        if progress is not None:
+            progress(len(outcome), len(cases))
+    return [
+        NonlinearFlutter(
+            case=c,
+            speed=outcome[i][0],
+            hopf_speed=hopf[i],
+            status=outcome[i][1],
+            message=outcome[i][2],
+            settings=settings,
+            evaluations=tuple(evaluations[i]),
+        )
+        for i, c in enumerate(cases)
+    ]

@@ -366,7 +366,7 @@ def _scan(coefficients, grid: np.ndarray, chunk: int = 24):
 def linear_flutter_batch(
     cases: list[Case], settings: FlutterSettings | None = None
 ) -> list[LinearFlutter]:
-    """:func:`linear_flutter` for many cases (one state layout) at once, vectorised over cases.
+    """:func:`linear_flutter` for many cases at once, vectorised over the cases of each layout.
 
     The scan of ``A(U)``'s eigenvalues goes up the grid in chunks and stops for each case at its
     first crossing; the crossing is refined by Newton's method on ``det Z(i omega, U) = 0`` for all
@@ -376,6 +376,17 @@ def linear_flutter_batch(
     cases = list(cases)
     if not cases:
         return []
+    layouts: dict[tuple, list[int]] = {}
+    for k, case in enumerate(cases):
+        layouts.setdefault(case.state_labels, []).append(k)
+    if len(layouts) > 1:  # one stack per state layout
+        out: list[LinearFlutter | None] = [None] * len(cases)
+        for group in layouts.values():
+            for k, r in zip(
+                group, linear_flutter_batch([cases[k] for k in group], settings), strict=True
+            ):
+                out[k] = r
+        return out
     stack = ImpedanceStack.from_cases(cases)
     grid = settings.grid()
     a0, a1, a2 = stack.state_matrix_coefficients()

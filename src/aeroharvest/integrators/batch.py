@@ -12,6 +12,13 @@ Nothing but reductions is kept: the final state, and over the last ``window`` st
 a time history, e.g. ``P_h = zeta_h <h_dot^2>``, ``P_alpha = zeta_alpha <alpha_dot^2>`` (with the
 case's scaling) and ``P_e = <v^2> / lambda``.
 
+Optionally the peaks (local maxima) of one state are tracked over the whole run, again without a
+history: each step's interval ``[t_j, t_{j+1}]`` is searched exactly as
+:func:`aeroharvest.analysis.peaks.peaks` searches it (the slope ``f(y)_signal`` falls from > 0 to
+<= 0; time and value from the cubic Hermite interpolant), and the number of peaks and the last two
+of them are kept. That is what comparing successive peak amplitudes (the nonlinear flutter search)
+needs.
+
 The arithmetic per trajectory is, operation for operation, that of
 :func:`aeroharvest.integrators.kernels.integrate_fixed` with the RK4 tableau, so each trajectory of a
 batch reproduces the single-trajectory run (bit for bit on the same machine).
@@ -89,11 +96,12 @@ def _count_suspects(y, limit):
 
 
 @_helper
-def _screen_block(y, bound, limit, status, steps, final, offset, step):
+def _screen_block(y, f, bound, limit, status, steps, final, offset, step):
     """Stop every trajectory of the block whose state left the finite range or its bound.
 
-    A stopped trajectory keeps the state where it stopped in ``final`` and is zeroed in ``y`` (it
-    then stays at the origin, harmlessly, while the others go on). Returns how many stopped.
+    A stopped trajectory keeps the state where it stopped in ``final`` and is zeroed in ``y`` and
+    in its slope ``f`` (it then stays at the origin, harmlessly, while the others go on). Returns
+    how many stopped.
     """
     if _count_suspects(y, limit) == 0:
         return 0
@@ -109,12 +117,85 @@ def _screen_block(y, bound, limit, status, steps, final, offset, step):
             for j in range(n):
                 final[j, offset + t] = y[j, t]
                 y[j, t] = 0.0
+                f[j, t] = 0.0
             stopped += 1
     return stopped
 
 
+@_helper
+def _hermite_peak(t0, t1, x0, x1, m0, m1):
+    """Time and value of the maximum of the cubic Hermite interpolant on ``[t0, t1]``.
+
+    The scalar form of :func:`aeroharvest.analysis.peaks._stationary_points` (``maxima=True``) and
+    :func:`~aeroharvest.analysis.peaks.hermite`, expression for expression, so that the results are
+    the same bits.
+    """
+    h = t1 - t0
+    # slope of the cubic in s = (t - t0)/h, times h: a s^2 + b s + c
+    a = 6 * x0 + 3 * h * m0 - 6 * x1 + 3 * h * m1
+    b = -6 * x0 - 4 * h * m0 + 6 * x1 - 2 * h * m1
+    c = h * m0
+    if abs(a) <= 1e-14 * (abs(b) + abs(c)):
+        s = -c / b
+    else:
+        square = b * b - 4 * a * c
+        if square < 0.0:  # as np.maximum(square, 0.0): nan stays nan
+            square = 0.0
+        disc = np.sqrt(square)
+        r1 = (-b - disc) / (2 * a)
+        r2 = (-b + disc) / (2 * a)
+        d1 = 2 * a * r1 + b
+        s = r1 if (d1 < 0.0 and r1 >= -1e-12 and r1 <= 1 + 1e-12) else r2
+    if s < 0.0:
+        s = 0.0
+    elif s > 1.0:
+        s = 1.0
+    time = t0 + s * h
+    # hermite(t0, t1, x0, x1, m0, m1, time)
+    s = (time - t0) / h
+    s2, s3 = s * s, s * s * s
+    value = (
+        (2 * s3 - 3 * s2 + 1) * x0
+        + (s3 - 2 * s2 + s) * h * m0
+        + (-2 * s3 + 3 * s2) * x1
+        + (s3 - s2) * h * m1
+    )
+    return time, value
+
+
+@_helper
+def _track_peaks(y, f, signal, x_old, m_old, t0, t1, status, offset, counts, times, values):
+    """Record the peak of state ``signal`` in ``[t0, t1]`` for every running trajectory.
+
+    ``x_old``, ``m_old`` hold the value and slope at ``t0`` and are moved on to those at ``t1``
+    (``y``, ``f``). ``times[0]``, ``values[0]`` are the last peak and ``times[1]``, ``values[1]``
+    the one before.
+    """
+    width = y.shape[1]
+    # First only count the sign changes (a loop the compiler vectorises): most steps have none.
+    falls = 0
+    for t in range(width):
+        falls += 1 if (m_old[t] > 0.0) & (f[signal, t] <= 0.0) else 0
+    if falls > 0:
+        for t in range(width):
+            m0 = m_old[t]
+            m1 = f[signal, t]
+            # A stopped trajectory is zeroed: its slope can fall to 0 once more; that is no peak.
+            if m0 > 0.0 and m1 <= 0.0 and status[offset + t] == SUCCESS:
+                time, value = _hermite_peak(t0, t1, x_old[t], y[signal, t], m0, m1)
+                lane = offset + t
+                times[1, lane] = times[0, lane]
+                values[1, lane] = values[0, lane]
+                times[0, lane] = time
+                values[0, lane] = value
+                counts[lane] += 1
+    for t in range(width):
+        x_old[t] = y[signal, t]
+        m_old[t] = f[signal, t]
+
+
 @nb.njit(cache=True, parallel=True, fastmath=False)
-def advance_batch(matrices, cubics, index, y0s, dt, n_steps, window, bound, block):
+def advance_batch(matrices, cubics, index, y0s, dt, n_steps, window, bound, block, signal=-1):
     """RK4 on every trajectory of a batch, in structure-of-arrays layout; keeps reductions only.
 
     Parameters
@@ -135,6 +216,8 @@ def advance_batch(matrices, cubics, index, y0s, dt, n_steps, window, bound, bloc
         Largest allowed ``|y_i|``; past it (or on a non-finite state) a trajectory stops.
     block : int
         Trajectories per block (the unit of work spread over the threads).
+    signal : int
+        State whose peaks are tracked over the whole run; -1 (or any negative) for none.
 
     Returns
     -------
@@ -145,6 +228,10 @@ def advance_batch(matrices, cubics, index, y0s, dt, n_steps, window, bound, bloc
         ``SUCCESS``, ``NON_FINITE`` or ``OUT_OF_BOUNDS`` (codes of :mod:`kernels`).
     steps : (m,) int64 array
         Steps completed.
+    peak_count : (m,) int64 array
+        Peaks of ``y_signal`` found (up to where a run stopped); zeros without a signal.
+    peak_time, peak_value : (2, m) arrays
+        Time and value of the last (row 0) and the previous (row 1) peak; nan where fewer.
     """
     n, m = y0s.shape
     final = np.empty((n, m))
@@ -152,6 +239,10 @@ def advance_batch(matrices, cubics, index, y0s, dt, n_steps, window, bound, bloc
     mean_square = np.empty((n, m))
     status = np.zeros(m, dtype=np.int64)
     steps = np.full(m, n_steps, dtype=np.int64)
+    peak_count = np.zeros(m, dtype=np.int64)
+    peak_time = np.full((2, m), np.nan)
+    peak_value = np.full((2, m), np.nan)
+    track = signal >= 0
     limit = np.minimum(bound, _HUGE)
     b1 = 1.0 / 6.0
     b2 = 1.0 / 3.0
@@ -173,6 +264,8 @@ def advance_batch(matrices, cubics, index, y0s, dt, n_steps, window, bound, bloc
         cube = np.empty(width)
         squares = np.zeros((n, width))
         peak = np.zeros((n, width))
+        x_old = np.empty(width)
+        m_old = np.empty(width)
         for i in range(n):
             for t in range(width):
                 g[i, t] = cubics[i, offset + t]
@@ -180,10 +273,16 @@ def advance_batch(matrices, cubics, index, y0s, dt, n_steps, window, bound, bloc
             for j in range(n):
                 for t in range(width):
                     a[i, j, t] = matrices[i, j, offset + t]
-        running = width - _screen_block(y, bound, limit, status, steps, final, offset, 0)
+        # k1 = f(y) is evaluated at the end of each step (for the peaks) and is the next step's
+        # first stage: the same operations as evaluating it at the start.
+        _rhs_block(a, g, index, y, k1, cube)
+        running = width - _screen_block(y, k1, bound, limit, status, steps, final, offset, 0)
+        if track:
+            for t in range(width):
+                x_old[t] = y[signal, t]
+                m_old[t] = k1[signal, t]
         step = 1
         while step <= n_steps and running > 0:
-            _rhs_block(a, g, index, y, k1, cube)
             _stage_block(y, k1, 0.5, dt, x)
             _rhs_block(a, g, index, x, k2, cube)
             _stage_block(y, k2, 0.5, dt, x)
@@ -198,7 +297,26 @@ def advance_batch(matrices, cubics, index, y0s, dt, n_steps, window, bound, bloc
                     acc += b3 * k3[i, t]
                     acc += b4 * k4[i, t]
                     y[i, t] = y[i, t] + dt * acc
-            running -= _screen_block(y, bound, limit, status, steps, final, offset, step)
+            _rhs_block(a, g, index, y, k1, cube)
+            if track:
+                # times as the single-trajectory kernel saves them: t0 + step * dt with t0 = 0
+                t_old = 0.0 + (step - 1) * dt
+                t_new = 0.0 + step * dt
+                _track_peaks(
+                    y,
+                    k1,
+                    signal,
+                    x_old,
+                    m_old,
+                    t_old,
+                    t_new,
+                    status,
+                    offset,
+                    peak_count,
+                    peak_time,
+                    peak_value,
+                )
+            running -= _screen_block(y, k1, bound, limit, status, steps, final, offset, step)
             if step >= first_in_window:
                 for i in range(n):
                     for t in range(width):
@@ -218,7 +336,7 @@ def advance_batch(matrices, cubics, index, y0s, dt, n_steps, window, bound, bloc
                 else:
                     max_abs[i, offset + t] = np.nan
                     mean_square[i, offset + t] = np.nan
-    return final, max_abs, mean_square, status, steps
+    return final, max_abs, mean_square, status, steps, peak_count, peak_time, peak_value
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -230,6 +348,12 @@ class BatchResult:
     ``window`` steps (nan for a run that stopped). ``status`` holds the codes of
     :mod:`aeroharvest.integrators.kernels` (0 completed, 1 non-finite, 2 past the bound) and
     ``steps`` the steps completed.
+
+    With a ``signal`` state (``integrate_batch(..., signal=i)``), its peaks over the whole run (up
+    to where a run stopped), as :func:`aeroharvest.analysis.peaks.peaks` finds them on the full
+    history: ``peak_count`` how many, ``last_peak`` / ``last_peak_time`` the value and time of the
+    last and ``previous_peak`` / ``previous_peak_time`` of the one before (nan where there are
+    fewer). Without a signal these are None.
     """
 
     final_state: np.ndarray
@@ -240,6 +364,12 @@ class BatchResult:
     dt: float
     n_steps: int
     window: int
+    signal: int | None = None
+    peak_count: np.ndarray | None = None
+    last_peak: np.ndarray | None = None
+    last_peak_time: np.ndarray | None = None
+    previous_peak: np.ndarray | None = None
+    previous_peak_time: np.ndarray | None = None
 
     @property
     def success(self) -> np.ndarray:
@@ -274,6 +404,7 @@ def integrate_batch(
     bound: float | np.ndarray | None = None,
     index: int = 0,
     block: int = BLOCK,
+    signal: int | None = None,
 ) -> BatchResult:
     """Integrate ``y' = A_t y + g_t y[index]^3`` for many trajectories ``t`` at once with RK4.
 
@@ -304,11 +435,20 @@ def integrate_batch(
         ``k`` of the cubic term (0: plunge ``h`` in the aeroelastic state layout).
     block
         Trajectories advanced together per work item.
+    signal
+        State index (``0 <= signal < n``) whose peaks (local maxima) are tracked over the whole
+        run, or None for none. Every step interval ``[t_j, t_j + dt]`` where the slope
+        ``f(y)_signal`` falls from > 0 to <= 0 holds a peak, with time and value from the cubic
+        Hermite interpolant there, exactly as :func:`aeroharvest.analysis.peaks.peaks` finds them
+        on the full history ``(t, y[:, signal], f(y)[:, signal])``. A run that stops early keeps
+        the peaks found up to (and in) the step where it stopped.
 
     Returns
     -------
     BatchResult
-        Final states and windowed reductions per trajectory, with status codes.
+        Final states and windowed reductions per trajectory, with status codes; with a signal,
+        also ``peak_count``, ``last_peak``, ``last_peak_time``, ``previous_peak`` and
+        ``previous_peak_time`` (nan where fewer peaks were found).
 
     Examples
     --------
@@ -316,6 +456,11 @@ def integrate_batch(
     >>> speeds = np.linspace(1.5, 2.5, 1000)
     >>> result = integrate_batch(system.state_matrices(speeds), system.cubic_vector(),
     ...                          system.initial_state(), dt=0.02, n_steps=10_000, window=5_000)
+
+    Growth or decay of the plunge oscillation, from its last two peaks:
+
+    >>> result = integrate_batch(..., signal=system.labels.index("h"))
+    >>> growing = result.last_peak > result.previous_peak
     """
     matrices = np.asarray(matrices, dtype=float)
     if matrices.ndim == 2:
@@ -340,9 +485,15 @@ def integrate_batch(
     check_range("block", block, at_least=1)
     if not 0 <= int(index) < n:
         raise ParameterError(f"index = {index!r} is out of range: 0 <= index < {n} is needed")
+    if signal is not None and (
+        isinstance(signal, bool) or not isinstance(signal, int | np.integer) or not 0 <= signal < n
+    ):
+        raise ParameterError(
+            f"signal = {signal!r} is out of range: None or a state index 0 <= signal < {n} is needed"
+        )
     bounds = np.full(n, np.inf) if bound is None else np.asarray(bound, dtype=float)
     bounds = np.broadcast_to(bounds, (n,)).copy()
-    final, max_abs, mean_square, status, steps = advance_batch(
+    final, max_abs, mean_square, status, steps, count, times, values = advance_batch(
         np.ascontiguousarray(np.moveaxis(matrices, 0, -1)),
         _per_trajectory("cubics", cubic_values, m, n),
         int(index),
@@ -352,7 +503,18 @@ def integrate_batch(
         int(window),
         bounds,
         int(block),
+        -1 if signal is None else int(signal),
     )
+    peaks = {}
+    if signal is not None:
+        peaks = {
+            "signal": int(signal),
+            "peak_count": count,
+            "last_peak": values[0].copy(),
+            "last_peak_time": times[0].copy(),
+            "previous_peak": values[1].copy(),
+            "previous_peak_time": times[1].copy(),
+        }
     return BatchResult(
         final_state=final.T.copy(),
         max_abs=max_abs.T.copy(),
@@ -362,4 +524,5 @@ def integrate_batch(
         dt=float(dt),
         n_steps=int(n_steps),
         window=int(window),
+        **peaks,
     )
