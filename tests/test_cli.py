@@ -189,3 +189,41 @@ def test_more_user_mistakes_are_one_line_errors(args, words, tmp_path, monkeypat
     assert "Traceback" not in result.output
     for word in words:
         assert word in result.output
+
+
+def test_sweep_command_line_mistakes(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    twice = run(
+        "sweep",
+        "seed-quasi-steady",
+        "--vary",
+        "harvester.kappa=1e-6,2e-6",
+        "--vary",
+        "harvester.kappa=3e-6",
+        "--out",
+        "x.nc",
+    )
+    assert twice.exit_code == 2 and "given twice" in twice.output
+    log_zero = run(
+        "sweep",
+        "seed-quasi-steady",
+        "--vary",
+        "harvester.kappa=0:1e-5:3",
+        "--log",
+        "harvester.kappa",
+        "--out",
+        "x.nc",
+    )
+    assert log_zero.exit_code == 2 and "> 0" in log_zero.output
+    failed = run(
+        "sweep",
+        "seed-quasi-steady",
+        "--no-harvester",
+        "--vary",
+        "harvester.kappa=1e-6,2e-6",
+        "--out",
+        "f.nc",
+    )
+    assert failed.exit_code == 0 and "2 failed" in failed.output
+    plotted = run("plot", "f.nc")
+    assert plotted.exit_code == 2 and "no point of this sweep" in plotted.output

@@ -214,3 +214,24 @@ def test_generated_adaptive_kernel_gives_the_generic_kernels_bits(fixture, speed
     assert fast[3:] == slow[3:] and fast[0][fast[4] - 1] == 500.0
     for a, b in zip(fast[:3], slow[:3], strict=True):
         np.testing.assert_array_equal(a[: fast[4]], b[: slow[4]])
+
+
+def test_bad_shapes_and_indices_are_errors(seed_qs):
+    from aeroharvest import ParameterError
+
+    matrix, cubic, y0 = _problem(seed_qs, 1.0)
+    for index in (-1, 5, 1.5):
+        with pytest.raises(ParameterError, match="index"):
+            integrate(matrix, cubic, index, y0, t_end=1.0, dt=0.01)
+    with pytest.raises(ParameterError, match="shapes"):
+        integrate(matrix[:4, :4], cubic, 0, y0, t_end=1.0, dt=0.01)
+
+
+@pytest.mark.parametrize("method", ["rk4", "rkf45", "dop853"])
+def test_a_start_outside_the_bound_stops_at_once_for_every_method(method):
+    matrix = np.array([[0.0, 1.0], [-1.0, 0.0]])
+    options = {"dt": 0.01} if method == "rk4" else {}
+    run = integrate(
+        matrix, np.zeros(2), 0, np.array([1.0, 0.0]), t_end=1.0, method=method, bound=0.5, **options
+    )
+    assert run.status == 2 and run.t[-1] == 0.0

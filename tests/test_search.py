@@ -51,16 +51,25 @@ def test_reported_speed_has_the_defining_property(seed_qs):
 def test_lock_step_search_equals_one_case_at_a_time(seed_qs):
     from aeroharvest.analysis.search import nonlinear_flutter_search_batch
 
-    linear = dataclasses.replace(seed_qs, structure=dataclasses.replace(seed_qs.structure,
-                                                                        delta=0.0))
+    linear = dataclasses.replace(
+        seed_qs, structure=dataclasses.replace(seed_qs.structure, delta=0.0)
+    )
     cases = [seed_qs, linear, dataclasses.replace(seed_qs, harvester=None)]
-    for settings in (SearchSettings(t_end=300.0), SearchSettings(t_end=300.0, tolerance=0.5),
-                     SearchSettings(t_end=300.0, max_speed=1.5)):
+    for settings in (
+        SearchSettings(t_end=300.0),
+        SearchSettings(t_end=300.0, tolerance=0.5),
+        SearchSettings(t_end=300.0, max_speed=1.5),
+    ):
         together = nonlinear_flutter_search_batch(cases, settings)
         for case, batch in zip(cases, together, strict=True):
             alone = nonlinear_flutter_search(case, settings)
             assert (batch.speed, batch.status, batch.hopf_speed) == (
-                alone.speed, alone.status, alone.hopf_speed)
+                alone.speed,
+                alone.status,
+                alone.hopf_speed,
+            )
             assert batch.evaluations == alone.evaluations
-    assert {r.status for r in nonlinear_flutter_search_batch(
-        cases, SearchSettings(t_end=300.0, max_speed=1.5))} == {"not-found"}
+    assert {
+        r.status
+        for r in nonlinear_flutter_search_batch(cases, SearchSettings(t_end=300.0, max_speed=1.5))
+    } == {"not-found"}

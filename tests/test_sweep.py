@@ -225,3 +225,15 @@ def test_search_sweep_runs_in_lock_step_and_equals_single_searches(seed_qs):
             assert data["nonlinear_flutter_speed"].values[i, j] == single.speed
             assert data["hopf_speed"].values[i, j] == single.hopf_speed
             assert data["status"].values[i, j] == single.status
+
+
+def test_a_failing_point_of_a_response_sweep_is_recorded(seed_qs):
+    data = sweep(
+        seed_qs,
+        {"speed": [1.0, -1.0, 2.0]},
+        "response",
+        settings={"t_end": 20.0, "window": 10.0},
+        progress=False,
+    )
+    assert list(data["status"].values) == ["completed", "error", "completed"]
+    assert "speed" in data["message"].values[1]

@@ -428,6 +428,10 @@ def sweep_command(
                 f"--vary {item!r}: write KEY=START:STOP:N, e.g. harvester.kappa=2e-6:10e-6:9"
             )
         key, text = item.split("=", 1)
+        if key.strip() in vary:
+            raise ParameterError(
+                f"--vary {key.strip()!r} is given twice: give all its values in one --vary"
+            )
         vary[key.strip()] = parse_range(text.strip(), log=key.strip() in log_keys)
     for key in log_keys:
         if key not in vary:
@@ -459,7 +463,8 @@ def sweep_command(
         if client is not None:
             client.close()
     failed = int((data["status"].values == "error").sum())
-    click.echo(f"wrote {out}: {data.sizes} points, {failed} failed")
+    shape = " x ".join(f"{n} {k}" for k, n in data.sizes.items())
+    click.echo(f"wrote {out}: {data['status'].size} points ({shape}), {failed} failed")
 
 
 @main.command()

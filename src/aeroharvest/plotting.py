@@ -166,6 +166,11 @@ def plot_dataset(data, path: str | Path) -> Path:
             for n in data.data_vars
             if data[n].dtype.kind == "f" and np.isfinite(data[n].values).any()
         ]
+        if not numeric:
+            raise ValueError(
+                "no point of this sweep has a finite result to draw (see its "
+                "status and message variables)"
+            )
         first = varied[0]
         fig, axes = _figure(
             len(numeric), 1, figsize=(6, 2.4 * len(numeric)), sharex=True, squeeze=False

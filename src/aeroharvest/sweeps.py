@@ -165,11 +165,17 @@ def run_batch(plan: SweepPlan, indices: list[int]) -> list[tuple[int, dict]]:
     if plan.quantity == "response" and cases:
         from aeroharvest.analysis.response import response_batch
 
-        for flat, row in zip(
-            cases,
-            response_batch(list(cases.values()), [plan.point(f)["speed"] for f in cases], settings),
-            strict=True,
-        ):
+        speeds = {f: plan.point(f)["speed"] for f in cases}
+        try:
+            found = response_batch(list(cases.values()), list(speeds.values()), settings)
+        except Exception:  # noqa: BLE001 - one point at a time, to isolate the failing ones
+            found = []
+            for flat, case in cases.items():
+                try:
+                    found.append(response_batch([case], [speeds[flat]], settings)[0])
+                except Exception as exc:  # a failing point is recorded, not fatal
+                    found.append({"status": "error", "message": f"{type(exc).__name__}: {exc}"})
+        for flat, row in zip(cases, found, strict=True):
             rows[flat] = row
         cases = {}
     if plan.quantity == "search" and cases and settings.method == "rk4":
@@ -493,9 +499,15 @@ def parse_range(text: str, *, log: bool = False) -> np.ndarray:
             if n < 1:
                 raise ValueError
             if log:
+                if not (float(start) > 0 and float(stop) > 0):
+                    raise ParameterError(
+                        f"{text!r}: logarithmic spacing (--log) needs start and stop > 0"
+                    )
                 return np.geomspace(float(start), float(stop), n)
             return np.linspace(float(start), float(stop), n)
         return np.array([float(v) for v in text.split(",")])
+    except ParameterError:
+        raise
     except ValueError:
         raise ParameterError(
             f"{text!r} is not start:stop:count or a comma-separated list of numbers"

@@ -132,6 +132,14 @@ def integrate(
     check_choice("method", method, METHODS)
     t_end = check_range("t_end", t_end, above=0.0)
     y0 = np.asarray(y0, dtype=float)
+    n = y0.shape[0] if y0.ndim == 1 else -1
+    if n < 1 or np.shape(matrix) != (n, n) or np.shape(cubic) != (n,):
+        raise ParameterError(
+            f"y0, matrix and cubic have shapes {y0.shape}, {np.shape(matrix)}, "
+            f"{np.shape(cubic)}: (n,), (n, n) and (n,) are required"
+        )
+    if isinstance(index, bool) or not isinstance(index, int | np.integer) or not 0 <= index < n:
+        raise ParameterError(f"index = {index!r} is out of range: a state index 0..{n - 1}")
     bounds = _bound_vector(len(y0), bound)
     if np.any(~(bounds > 0)):
         raise ParameterError(f"bound = {bound!r} is out of range: allowed is > 0")
@@ -251,6 +259,18 @@ def _integrate_scipy(matrix, cubic, index, y0, *, t_end, rtol, atol, bounds, fir
         return float(np.min(bounds[finite] - np.abs(y[finite])))
 
     out_of_bounds.terminal = True
+    out_of_bounds.direction = -1  # leaving the bounds, not coming back in
+    if np.any(~np.isfinite(y0)) or np.any(np.abs(y0) > bounds):  # as the compiled kernels do
+        status = kernels.NON_FINITE if np.any(~np.isfinite(y0)) else kernels.OUT_OF_BOUNDS
+        return Trajectory(
+            t=np.zeros(1),
+            y=y0[None].copy(),
+            derivative=f(0.0, y0)[None],
+            status=status,
+            message=kernels.STATUS_MESSAGES[status],
+            method="dop853",
+            steps=0,
+        )
     sol = solve_ivp(
         f,
         (0.0, t_end),
