@@ -131,3 +131,16 @@ def test_zero_coupling_reproduces_the_section_without_harvester(lam, eta, speed)
         np.testing.assert_allclose(
             system_c.impedance(s, speed)[0], system_b.impedance(s, speed)[0], rtol=1e-14, atol=1e-15
         )
+
+
+@pytest.mark.parametrize("lam", [1e-6, 0.48e9, 1e15])
+def test_generic_impedance_of_the_circuit_is_its_closed_form(lam):
+    # Eliminating v from eta v' + v/lam + kappa h' = 0 adds kappa^2 lam s / (eta lam s + 1) to
+    # the plunge stiffness (the module docstring of model/harvester.py).
+    h = Harvester(kappa=5e-6, lam=lam, eta=3.66e-9)
+    for s in (0.6j, 0.05 + 0.3j, 2.0):
+        value, slope = h.loads().impedance(s)
+        closed = h.kappa**2 * h.lam * s / (h.eta * h.lam * s + 1.0)
+        closed_slope = h.kappa**2 * h.lam / (h.eta * h.lam * s + 1.0) ** 2
+        np.testing.assert_allclose(value, [[closed, 0], [0, 0]], rtol=1e-12, atol=1e-300)
+        np.testing.assert_allclose(slope, [[closed_slope, 0], [0, 0]], rtol=1e-9, atol=1e-300)

@@ -52,32 +52,6 @@ def plot_time_histories(
     return _save(fig, path)
 
 
-def plot_lines(
-    x,
-    series: dict[str, np.ndarray],
-    path: str | Path,
-    *,
-    xlabel: str,
-    ylabel: str,
-    title: str = "",
-    logx: bool = False,
-    markers: bool = True,
-) -> Path:
-    """Several curves over one axis."""
-    fig, ax = _figure(figsize=(6, 4))
-    for name, values in series.items():
-        ax.plot(x, values, marker="o" if markers else None, ms=3, label=name)
-    ax.set_xlabel(label(xlabel))
-    ax.set_ylabel(label(ylabel))
-    if logx:
-        ax.set_xscale("log")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    if title:
-        ax.set_title(title, fontsize=10)
-    return _save(fig, path)
-
-
 def plot_panels(
     x,
     panels: list[tuple[str, dict[str, np.ndarray]]],

@@ -57,11 +57,3 @@ class Harvester:
             input_velocity=np.array([[-self.kappa / self.eta, 0.0]]),
             dynamics=np.array([[-1.0 / (self.eta * self.lam)]]),
         )
-
-    def plunge_impedance(self, s: complex) -> complex:
-        """Stiffness the circuit adds to the plunge row at Laplace variable ``s``."""
-        return self.kappa**2 * self.lam * s / (self.eta * self.lam * s + 1.0)
-
-    def plunge_impedance_derivative(self, s: complex) -> complex:
-        """Derivative of :meth:`plunge_impedance` with respect to ``s``."""
-        return self.kappa**2 * self.lam / (self.eta * self.lam * s + 1.0) ** 2
