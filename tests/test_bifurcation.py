@@ -266,6 +266,23 @@ def test_branch_cycles_agree_with_lco_and_the_searched_speed_is_on_a_stable_bran
         assert abs(p.multipliers[0] - 1) < 1e-8 and p.stable
 
 
+@pytest.mark.parametrize(
+    "name, overrides",
+    [("seed-quasi-steady", []), ("seed-unsteady", []), ("seed-unsteady", ["aero.model=peters"])],
+)
+def test_the_branch_powers_load_rows_from_their_speed_expansion_equal_the_loads(name, overrides):
+    from aeroharvest.analysis.continuation import CaseFamily
+    from aeroharvest.analysis.parameters import ParameterAxis
+
+    case = with_overrides(ah.load_case(name), overrides)
+    family = CaseFamily(ParameterAxis(case), 1e3)
+    for speed in (0.37, 2.1, 9.3):
+        expanded = family._load_rows(speed)
+        direct = family._load_rows_at(case, speed)
+        for got, want in zip(expanded, direct, strict=True):
+            assert np.max(np.abs(got - want)) <= 1e-14 * np.max(np.abs(want))
+
+
 def test_freeplay_branch_continues_from_an_lco_cycle():
     case = ah.load_case("lee-price-wong-freeplay")
     flutter = ah.flutter(case).speed

@@ -39,7 +39,8 @@ from types import MappingProxyType
 import numpy as np
 
 from aeroharvest import _display
-from aeroharvest.analysis.hopf import HopfPoint, hopf
+from aeroharvest.analysis import multiple_shooting
+from aeroharvest.analysis.hopf import HopfPoint, hopf, hopf_of_flutter
 from aeroharvest.analysis.limit_cycle import LimitCycle
 from aeroharvest.analysis.parameters import ParameterAxis
 from aeroharvest.analysis.simulate import state_bounds
@@ -368,12 +369,41 @@ class CaseFamily:
         self.rates = (index("h_dot"), index("alpha_dot"))
         self.lags = [index(label) for label in axis.case.aero.state_labels]
         self.voltage = index("v") if "v" in self.labels else None
+        self._speed_rows: tuple | None = None
 
     def field(self, value: float):
         return self.axis.field(value)
 
     def derivatives(self, value: float):
         return _field_derivatives(self.field, value, self.axis.is_speed, self.axis)
+
+    def _load_rows(self, value: float) -> tuple[np.ndarray, np.ndarray]:
+        """``P``, ``Q`` with ``F = -M q'' - C q' - K q + W z = P y + Q f`` on ``(h, alpha)``, from
+        the aerodynamic loads at ``value``; for the speed, from their expansion in ``U`` (the
+        loads are quadratic in it, as ``A(U)`` is), found once."""
+        if not self.axis.is_speed:
+            return self._load_rows_at(self.axis.case_at(value), self.axis.speed_at(value))
+        if self._speed_rows is None:
+            at = [self._load_rows_at(self.axis.case, u) for u in (0.0, 1.0, -1.0)]
+            self._speed_rows = tuple(
+                (zero, 0.5 * (plus - minus), 0.5 * (plus + minus) - zero)
+                for zero, plus, minus in zip(*at, strict=True)
+            )
+        u = float(value)
+        p_rows, q_rows = ((c0 + u * c1 + u * u * c2) for c0, c1, c2 in self._speed_rows)
+        return p_rows, q_rows
+
+    def _load_rows_at(self, case: Case, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        loads = case.aero.loads(speed)
+        n = len(self.labels)
+        rates = list(self.rates)
+        p_matrix = np.zeros((2, n))
+        q_matrix = np.zeros((2, n))
+        p_matrix[:, self.positions] -= loads.stiffness
+        p_matrix[:, rates] -= loads.damping
+        p_matrix[:, self.lags] += loads.output
+        q_matrix[:, rates] -= loads.mass
+        return p_matrix, q_matrix
 
     def measure_moments(self, value, period, s_yy, s_fy, s_ff, highs, lows, y0, y_end):
         """Amplitudes, Eq. (4) powers and the energy balance from the cycle's mean moments
@@ -388,16 +418,8 @@ class CaseFamily:
         }
         if case.harvester is not None:
             power["P_e"] = float(s_yy[self.voltage, self.voltage] / case.harvester.lam)
-        # F = -M q'' - C q' - K q + W z = P y + Q f on (h, alpha), from the aerodynamic loads
-        loads = case.aero.loads(self.axis.speed_at(value))
-        n = len(self.labels)
+        p_matrix, q_matrix = self._load_rows(value)
         rates = list(self.rates)
-        p_matrix = np.zeros((2, n))
-        q_matrix = np.zeros((2, n))
-        p_matrix[:, self.positions] -= loads.stiffness
-        p_matrix[:, rates] -= loads.damping
-        p_matrix[:, self.lags] += loads.output
-        q_matrix[:, rates] -= loads.mass
         # with S the selector of (h', alpha'): <F . q'> = tr(P <y y^T> S^T) + tr(Q <f y^T> S^T),
         # <|F|^2> = tr(P <yy> P^T) + 2 tr(P <fy>^T Q^T) + tr(Q <ff> Q^T), <|q'|^2> = tr(S <yy> S^T)
         aero = float(np.sum((p_matrix @ s_yy + q_matrix @ s_fy)[[0, 1], rates]))
@@ -570,31 +592,28 @@ class _Shooting:
         if shot is None:
             return None
         field_, ends, f_ends, tangents, d_value = shot
-        m, n = self.m, self.n
-        size = m * n
-        residual = np.empty(size + 1)
-        jac = np.zeros((size + 1, size + 2))
-        following = (np.arange(m) + 1) % m
-        residual[:size] = ((states[following] - ends) / self.scale).ravel()
-        scaled = tangents * (self.scale[None, None, :] / self.scale[None, :, None])
-        blocks = np.zeros((m, n, m, n))  # (segment, row, segment, column)
-        segment = np.arange(m)
-        blocks[segment, :, segment, :] = -scaled
-        blocks[segment, :, following, :] += np.eye(n)
-        jac[:size, :size] = blocks.reshape(size, size)
-        jac[:size, size] = -(f_ends * (self.period_scale / m) / self.scale).ravel()
-        jac[:size, size + 1] = -(d_value * self.value_scale / self.scale).ravel()
+        n = self.n
         if reference is None:
-            k = self.family.phase_index
-            jac[size, :n] = field_.jacobian(states[0])[k] * self.scale
-            residual[size] = field_(states[0])[k]
+            direction = reference_states = np.zeros((self.m, n))
         else:
-            ref_states = self.unpack(reference)[0]
             direction = self.phase_direction(reference)
-            residual[size] = float(
-                np.sum(direction * (states / self.scale - ref_states / self.scale))
-            )
-            jac[size, :size] = direction.ravel()
+            reference_states = reference[: self.m * n].reshape(self.m, n)
+        residual, jac = multiple_shooting.shooting_rows(
+            states,
+            ends,
+            f_ends,
+            tangents,
+            d_value,
+            self.scale,
+            self.period_scale / self.m,
+            self.value_scale,
+            direction,
+            reference_states,
+        )
+        if reference is None:  # the first point: f(x_0)[phase_index] = 0
+            k = self.family.phase_index
+            jac[-1, :n] = field_.jacobian(states[0])[k] * self.scale
+            residual[-1] = field_(states[0])[k]
         return residual, jac, tangents
 
     def phase_direction(self, reference: np.ndarray) -> np.ndarray:
@@ -609,23 +628,15 @@ class _Shooting:
         self._direction = (key, direction)  # Newton's iterations share their reference
         return direction
 
-    def monodromy(self, tangents) -> np.ndarray:
-        product = np.eye(self.n)
-        for tangent in tangents:
-            product = tangent @ product
-        return product
-
     def measure(self, x: np.ndarray):
         """The measures of the cycle at ``x``: one compiled run over the period that integrates
         the moments of the state and keeps each state's extremes (no history stored)."""
         states, period, value = self.unpack(x)
-        field_ = self.family.field(value)
+        field_, arrays, _, _ = self._prepared(value)
         steps = self.m * self.settings.steps_per_segment
         kernel = codegen.moments_kernel(TABLEAUS[self.settings.tableau], field_)
         s_yy, s_fy, s_ff, highs, lows, y_end = kernel(
-            np.ascontiguousarray(field_.matrix),
-            np.ascontiguousarray(field_.vectors()),
-            np.ascontiguousarray(field_.parameters()),
+            *arrays[:3],
             np.ascontiguousarray(states[0]),
             period / steps,
             steps,
@@ -646,6 +657,19 @@ class _Shooting:
 def _solve(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
     try:
         out = np.linalg.solve(matrix, rhs)
+    except np.linalg.LinAlgError:
+        return None
+    return out if np.all(np.isfinite(out)) else None
+
+
+def _step(jac, residual, arclength, fixed_value: bool) -> np.ndarray | None:
+    """Newton's update (:func:`multiple_shooting.newton_step`), None where the system is singular."""
+    if fixed_value:
+        tangent, arc_residual = residual[:0], 0.0
+    else:
+        tangent, arc_residual = arclength[1], arclength[3]
+    try:
+        out = multiple_shooting.newton_step(jac, residual, tangent, arc_residual, fixed_value)
     except np.linalg.LinAlgError:
         return None
     return out if np.all(np.isfinite(out)) else None
@@ -677,20 +701,17 @@ def _newton(
         if found is None:
             return None
         residual, jac, runs = found
-        if fixed_value:
-            system = jac[:, :-1]
-            full = residual
-        else:
+        norm = float(np.max(np.abs(residual)))
+        if not fixed_value:
             x_ref, tau, ds = arclength
-            system = np.vstack([jac, tau[None, :]])
-            full = np.concatenate([residual, [tau @ (x - x_ref) - ds]])
-        norm = float(np.max(np.abs(full)))
+            arc = float(tau @ (x - x_ref) - ds)
+            norm = max(norm, abs(arc))
         if norm < settings.tolerance:
             return _Solution(x=x, jacobian=jac, runs=runs, iterations=iteration - 1)
         if norm > 1e3 * previous and iteration > 2:
             return None
         previous = norm
-        delta = _solve(system, -full)
+        delta = _step(jac, residual, None if fixed_value else (x_ref, tau, ds, arc), fixed_value)
         if delta is None:
             return None
         if fixed_value:
@@ -820,7 +841,7 @@ def continue_family(
 
     def node_of(solution: _Solution, previous: np.ndarray | None) -> _Node:
         _, _, value = problem.unpack(solution.x)
-        values = np.linalg.eigvals(problem.monodromy(solution.runs))
+        values = np.linalg.eigvals(multiple_shooting.monodromy(solution.runs))
         trivial, others = _split_multipliers(values)
         return _Node(
             solution=solution,
@@ -1150,7 +1171,10 @@ def continue_cycles(
         scale = np.maximum(amplitude / max(start.amplitude["h"], 1e-300), 1e-9 * amplitude.max())
         direction_hint = None
     elif start == "hopf":
-        hopf_point = hopf(case, parameter, speed=speed, range=hopf_range)
+        if axis.is_speed and hopf_range is None:
+            hopf_point = hopf_of_flutter(case, linear)  # the speed found above
+        else:
+            hopf_point = hopf(case, parameter, speed=speed, range=hopf_range)
         if hopf_point.status != "found":
             raise ParameterError(f"start = 'hopf': no Hopf point: {hopf_point.message}")
         if hopf_point.amplitude_coefficient is None:

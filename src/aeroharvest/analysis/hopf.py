@@ -268,6 +268,16 @@ def _hopf_in_key(axis: ParameterAxis, low: float, high: float, points: int):
     return float(value), abs(_critical(axis.state_matrix(value)).imag), "found"
 
 
+_UNFOUND = {
+    "value": None,
+    "frequency": None,
+    "crossing_rate": None,
+    "first_lyapunov_coefficient": None,
+    "criticality": None,
+    "amplitude_coefficient": None,
+}
+
+
 def hopf(
     case: Case | str,
     parameter: str = "speed",
@@ -328,38 +338,39 @@ def hopf(
             "frequency-domain only): use 'unsteady' or 'peters' for the Hopf analysis"
         )
     axis = ParameterAxis(case, parameter, speed)
-    base = {"case": case, "parameter": axis.describe(), "speed": speed}
-    empty = {
-        "value": None,
-        "frequency": None,
-        "crossing_rate": None,
-        "first_lyapunov_coefficient": None,
-        "criticality": None,
-        "amplitude_coefficient": None,
-    }
     if axis.is_speed:
         if range is not None:
             low, high = range
             settings = FlutterSettings(min_speed=low, max_speed=high)
-        flutter = linear_flutter(case, settings)
-        if flutter.speed is None:
-            return HopfPoint(**base, **empty, status="not-found", message=flutter.message)
-        value, frequency = flutter.speed, flutter.frequency
-    else:
-        if range is None:
-            raise ParameterError(
-                f"parameter {parameter!r} needs a range (--range LOW:HIGH) to search"
-            )
-        low, high = (check_range(f"{parameter} range", v) for v in range)
-        if not high > low:
-            raise ParameterError(f"range = {range!r}: LOW < HIGH is needed")
-        value, frequency, status = _hopf_in_key(axis, low, high, points)
-        if value is None:
-            message = (
-                f"no oscillatory mode crosses the imaginary axis for {parameter} in "
-                f"[{low:g}, {high:g}] at speed {speed:g}; widen the range"
-            )
-            return HopfPoint(**base, **empty, status=status, message=message)
+        return hopf_of_flutter(case, linear_flutter(case, settings))
+    base = {"case": case, "parameter": axis.describe(), "speed": speed}
+    if range is None:
+        raise ParameterError(f"parameter {parameter!r} needs a range (--range LOW:HIGH) to search")
+    low, high = (check_range(f"{parameter} range", v) for v in range)
+    if not high > low:
+        raise ParameterError(f"range = {range!r}: LOW < HIGH is needed")
+    value, frequency, status = _hopf_in_key(axis, low, high, points)
+    if value is None:
+        message = (
+            f"no oscillatory mode crosses the imaginary axis for {parameter} in "
+            f"[{low:g}, {high:g}] at speed {speed:g}; widen the range"
+        )
+        return HopfPoint(**base, **_UNFOUND, status=status, message=message)
+    return _classified(axis, base, value, frequency)
+
+
+def hopf_of_flutter(case: Case, flutter) -> HopfPoint:
+    """The Hopf point in the speed at ``flutter`` (what :func:`linear_flutter` found for
+    ``case``), and its type: :func:`hopf` without finding the flutter speed again."""
+    axis = ParameterAxis(case)
+    base = {"case": case, "parameter": axis.describe(), "speed": None}
+    if flutter.speed is None:
+        return HopfPoint(**base, **_UNFOUND, status="not-found", message=flutter.message)
+    return _classified(axis, base, flutter.speed, flutter.frequency)
+
+
+def _classified(axis: ParameterAxis, base: dict, value: float, frequency: float) -> HopfPoint:
+    """The Hopf point at ``value`` (crossing at ``frequency``): ``sigma``, ``l1``, its type."""
     matrix = axis.state_matrix(value)
     system = axis.system(value)
     q, p = critical_eigenvectors(matrix, frequency, normalise=system.index("h"))
