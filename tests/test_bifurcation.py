@@ -283,6 +283,35 @@ def test_the_branch_powers_load_rows_from_their_speed_expansion_equal_the_loads(
             assert np.max(np.abs(got - want)) <= 1e-14 * np.max(np.abs(want))
 
 
+@pytest.mark.parametrize("reference_shift", [0.0, 1e-3])
+def test_the_compiled_shooting_jacobian_equals_finite_differences_of_its_residual(
+    reference_shift,
+):
+    from aeroharvest.analysis import continuation
+    from aeroharvest.analysis.parameters import ParameterAxis
+
+    case = ah.load_case("seed-quasi-steady")
+    point = ah.continue_cycles(case, stop=2.1, max_points=20).points[-1]
+    family = continuation.CaseFamily(ParameterAxis(case), 1e3)
+    scale = np.max(np.abs(point.states), axis=0)
+    problem = continuation._Shooting(
+        family, ah.ContinuationSettings(), scale / scale[0], point.period, point.value
+    )
+    x = problem.pack(point.states, point.period, point.value)
+    reference = x + reference_shift  # the phase row against another point too
+    residual, jac, _ = problem.evaluate(x, reference)
+    assert np.max(np.abs(residual[:-1])) < 1e-8  # a converged cycle of the branch
+    for k in range(len(x)):
+        step = 1e-6 * max(1.0, abs(x[k]))
+        plus, minus = x.copy(), x.copy()
+        plus[k] += step
+        minus[k] -= step
+        column = (problem.evaluate(plus, reference)[0] - problem.evaluate(minus, reference)[0]) / (
+            2 * step
+        )
+        assert np.max(np.abs(column - jac[:, k])) <= 1e-6 * max(np.max(np.abs(jac[:, k])), 1.0)
+
+
 def test_freeplay_branch_continues_from_an_lco_cycle():
     case = ah.load_case("lee-price-wong-freeplay")
     flutter = ah.flutter(case).speed
