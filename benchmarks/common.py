@@ -156,8 +156,8 @@ class Problem:
             save_every=self.n_steps,
         )
 
-    def adaptive(self, method: str, rtol: float):
-        """A compiled adaptive run (``atol = rtol * ATOL_RATIO``)."""
+    def adaptive(self, method: str, rtol: float, fma: bool = False):
+        """A compiled adaptive run (``atol = rtol * ATOL_RATIO``; ``fma``: the contracted kernel)."""
         from aeroharvest.integrators import integrate
 
         return integrate(
@@ -168,6 +168,7 @@ class Problem:
             rtol=rtol,
             atol=rtol * ATOL_RATIO,
             bound=self.bound,
+            fma=fma,
         )
 
 

@@ -273,14 +273,16 @@ def _batch_problem(m: int):
 
 
 def _batch_ns(
-    m: int, n_steps: int, rounds: int, threads: tuple[int, ...]
+    m: int, n_steps: int, rounds: int, threads: tuple[int, ...], fma: bool = False
 ) -> dict[int, list[float]]:
     """ns per trajectory-step of ``integrate_batch`` on ``threads`` Numba threads, interleaved:
     CPU time on one thread (what the loaded machine cannot take away), wall time on more."""
     fields, y0, bound = _batch_problem(m)
 
     def run():
-        return integrate_batch(fields, y0, dt=DT, n_steps=n_steps, window=n_steps // 2, bound=bound)
+        return integrate_batch(
+            fields, y0, dt=DT, n_steps=n_steps, window=n_steps // 2, bound=bound, fma=fma
+        )
 
     run()
     out: dict[int, list[float]] = {k: [] for k in threads}
@@ -304,8 +306,9 @@ _WIDE = textwrap.dedent(
     import json, sys
     sys.path.insert(0, {here!r})
     import kernels
-    result = kernels._batch_ns({m}, {n_steps}, {rounds}, (1,))
-    print(json.dumps(result[1]))
+    strict = kernels._batch_ns({m}, {n_steps}, {rounds}, (1,))
+    fused = kernels._batch_ns({m}, {n_steps}, {rounds}, (1,), fma=True)
+    print(json.dumps([strict[1], fused[1]]))
     """
 )
 
@@ -327,11 +330,12 @@ def batches(sizes: Sizes) -> list[Row]:
         sizes.rounds,
     )
     single_ns = median(single["rk4"]) / n_steps * 1e9
+    fused = _batch_ns(m, n_steps, sizes.rounds, (1,), fma=True)
     rows = [
         Row(
             "3. batch RK4, ns per trajectory-step, 1 thread",
             f"{median(ns[1]):.1f} ns ({median(ns[1]) / single_ns:.3f}x one trajectory's step, "
-            f"{single_ns:.0f} ns)",
+            f"{single_ns:.0f} ns); with fma=True {median(fused[1]):.1f} ns",
             "",
             "n/a",
         )
@@ -358,11 +362,12 @@ def batches(sizes: Sizes) -> list[Row]:
             check=True,
             timeout=1800,
         )
-        wide = json.loads(done.stdout.strip().splitlines()[-1])
+        wide, wide_fused = json.loads(done.stdout.strip().splitlines()[-1])
         rows.append(
             Row(
                 "3. batch RK4 with 512-bit vectors (NUMBA_CPU_FEATURES=-prefer-256-bit)",
-                f"{median(wide):.1f} ns ({median(ns[1]) / median(wide):.2f}x faster than 256-bit)",
+                f"{median(wide):.1f} ns ({median(ns[1]) / median(wide):.2f}x faster than 256-bit); "
+                f"with fma=True {median(wide_fused):.1f} ns",
                 "",
                 "n/a",
             )

@@ -122,3 +122,4 @@ def test_the_lane_loop_is_vectorised():
     group = module._group
     assembly = group.inspect_asm(group.signatures[0])
     assert len(re.findall(r"vmulpd|mulpd", assembly)) >= 50
+    assert "vfmadd" not in assembly  # strict order: no fused multiply-add (see test_fma.py)

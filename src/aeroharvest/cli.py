@@ -239,6 +239,11 @@ def eigenvalues(case, assignments, no_harvester, speeds, out, force, as_json) ->
     help="RK4: keep every N-th step (default 1).",
 )
 @click.option(
+    "--fma",
+    is_flag=True,
+    help="Fuse multiplies and adds (faster; results differ in the last bits).",
+)
+@click.option(
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
     default=None,
@@ -247,7 +252,19 @@ def eigenvalues(case, assignments, no_harvester, speeds, out, force, as_json) ->
 @force_option
 @user_errors
 def simulate(
-    case, assignments, no_harvester, speed, t_end, method, dt, rtol, atol, save_every, out, force
+    case,
+    assignments,
+    no_harvester,
+    speed,
+    t_end,
+    method,
+    dt,
+    rtol,
+    atol,
+    save_every,
+    fma,
+    out,
+    force,
 ) -> None:
     """Simulate a time history at one speed (a summary on stdout; the history to --out)."""
     from aeroharvest.analysis.simulate import simulate as run_simulation
@@ -288,7 +305,9 @@ def simulate(
         resolved,
         speed=speed,
         t_end=t_end,
-        integrator=IntegratorSettings.from_options(method=method, dt=dt, rtol=rtol, atol=atol),
+        integrator=IntegratorSettings.from_options(
+            method=method, dt=dt, rtol=rtol, atol=atol, fma=fma or None
+        ),
         save_every=save_every,
     )
     click.echo(f"status: {status_text(result.status, result.message)}")

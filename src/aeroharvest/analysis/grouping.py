@@ -26,23 +26,32 @@ def grouped(
     return out
 
 
-def kernel_key(case) -> tuple:
-    """Cases with equal keys run in one batch kernel: one state layout, one vector-field signature."""
+def kernel_key(case, systems: dict | None = None) -> tuple:
+    """Cases with equal keys run in one batch kernel: one state layout, one vector-field signature.
+    ``systems`` (by case) keeps the system built for the signature, for the batch to reuse."""
     from aeroharvest.model import AeroelasticSystem
 
-    return (case.state_labels, AeroelasticSystem(case).signature)
+    system = AeroelasticSystem(case)
+    if systems is not None:
+        systems[case] = system
+    return (case.state_labels, system.signature)
 
 
-def kernel_keys() -> Callable[[Hashable], tuple]:
+def kernel_keys(systems: dict | None = None) -> Callable[[Hashable], tuple]:
     """:func:`kernel_key` with a memo of its own, for one batch call: a sweep repeats each case at
     many speeds, and building the case's system for its signature costs far more than hashing
-    the (frozen) case."""
+    the (frozen) case, which costs more than a look-up by identity."""
     memo: dict[Hashable, tuple] = {}
+    by_id: dict[int, tuple] = {}  # (case, key): the case kept, so that its id is not reused
 
     def key(case) -> tuple:
+        seen = by_id.get(id(case))
+        if seen is not None and seen[0] is case:
+            return seen[1]
         found = memo.get(case)
         if found is None:
-            found = memo[case] = kernel_key(case)
+            found = memo[case] = kernel_key(case, systems)
+        by_id[id(case)] = (case, found)
         return found
 
     return key

@@ -18,6 +18,7 @@ from aeroharvest.analysis.simulate import STATUS_NAMES, state_bounds
 from aeroharvest.integrators import FieldStack, VectorField
 from aeroharvest.integrators.batch import integrate_batch
 from aeroharvest.model import AeroelasticSystem, Case
+from aeroharvest.model.case import distinct
 from aeroharvest.model.impedance_stack import state_matrices
 from aeroharvest.validation import ParameterError, check_range
 
@@ -36,6 +37,9 @@ class ResponseSettings:
         Final stretch of the run over which the means and amplitudes are taken, ``tau``.
     displacement_bound : float, optional
         Largest ``|h|``, ``|alpha|`` before a run stops as unbounded.
+    fma : bool, optional
+        Let the batch kernel fuse multiplies and adds (faster, different last bits: see
+        :class:`~aeroharvest.integrators.settings.IntegratorSettings`).
 
     Raises
     ------
@@ -53,8 +57,11 @@ class ResponseSettings:
     dt: float = 0.02
     window: float = 200.0
     displacement_bound: float = 1e3
+    fma: bool = False
 
     def __post_init__(self) -> None:
+        if not isinstance(self.fma, bool):
+            raise ParameterError(f"response.fma = {self.fma!r}: true or false")
         check_range("response.t_end", self.t_end, above=0.0)
         check_range("response.dt", self.dt, above=0.0)
         check_range("response.window", self.window, above=0.0, at_most=self.t_end)
@@ -108,30 +115,40 @@ def response_batch(
     settings = settings or ResponseSettings()
     if len(cases) != len(speeds):
         raise ParameterError("response_batch needs one speed per case")
-    for speed in speeds:
-        check_range("speed", speed, at_least=0.0)
+    try:
+        values = np.asarray(speeds, dtype=float).reshape(-1)
+        bad = np.flatnonzero(~(np.isfinite(values) & (values >= 0.0))).tolist()
+        bad += [k for k, v in enumerate(speeds) if isinstance(v, bool)]
+    except (TypeError, ValueError):  # not all numbers: find which
+        bad = list(range(len(speeds)))
+    for k in sorted(bad):
+        check_range("speed", speeds[k], at_least=0.0)  # the first bad one's message
     pairs = list(zip(cases, speeds, strict=True))
-    key = kernel_keys()  # once per distinct case, not once per (case, speed)
-    return grouped(pairs, lambda pair: key(pair[0]), lambda group: _batch(group, settings))
+    systems: dict[Case, AeroelasticSystem] = {}
+    key = kernel_keys(systems)  # once per distinct case, not once per (case, speed)
+    return grouped(pairs, lambda pair: key(pair[0]), lambda group: _batch(group, settings, systems))
 
 
-def _batch(pairs: list[tuple[Case, float]], settings: ResponseSettings) -> list[dict]:
+def _batch(
+    pairs: list[tuple[Case, float]], settings: ResponseSettings, built: dict | None = None
+) -> list[dict]:
     cases = [case for case, _ in pairs]
     speeds = [speed for _, speed in pairs]
     # A sweep repeats each case at many speeds: what does not depend on the speed is built once
     # per distinct case (cases are frozen, so hashable; each is hashed once).
-    position: dict[Case, int] = {}
-    which = np.array([position.setdefault(case, len(position)) for case in cases])
-    distinct = [AeroelasticSystem(case) for case in position]
-    labels = distinct[0].labels
-    templates = [VectorField(matrix=np.eye(len(labels)), terms=s.terms) for s in distinct]
+    uniques, positions = distinct(cases)
+    which = np.array(positions)
+    built = built or {}
+    systems = [built.get(case) or AeroelasticSystem(case) for case in uniques]
+    labels = systems[0].labels
+    templates = [VectorField(matrix=np.eye(len(labels)), terms=s.terms) for s in systems]
     stack = FieldStack(
         matrices=state_matrices(cases, speeds),  # AeroelasticSystem.state_matrix's bits, stacked
         vectors=np.array([t.vectors() for t in templates])[which],
         parameters=np.array([t.parameters() for t in templates])[which],
         template=templates[0],
     )
-    y0s = np.array([s.initial_state() for s in distinct])[which]
+    y0s = np.array([s.initial_state() for s in systems])[which]
     n_steps = int(round(settings.t_end / settings.dt))
     window = int(round(settings.window / settings.dt))
     result = integrate_batch(
@@ -141,6 +158,7 @@ def _batch(pairs: list[tuple[Case, float]], settings: ResponseSettings) -> list[
         n_steps=n_steps,
         window=window,
         bound=state_bounds(cases[0], settings.displacement_bound),
+        fma=settings.fma,
     )
     h_dot, alpha_dot = labels.index("h_dot"), labels.index("alpha_dot")
     # one pass over Python lists (one list of all M messages, built once, not once per row)

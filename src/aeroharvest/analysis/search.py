@@ -473,6 +473,7 @@ def _evaluate_batch(pairs: list[tuple[Case, float]], settings: SearchSettings) -
         window=1,
         bound=state_bounds(pairs[0][0]),
         signal=systems[0].index(settings.signal),
+        fma=settings.integrator.fma,
     )
     out = []
     for k, (_, speed) in enumerate(pairs):

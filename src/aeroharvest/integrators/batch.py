@@ -208,7 +208,7 @@ def integrate_batch_adaptive(
         raise ParameterError(f"bound = {bound!r} is out of range: allowed is > 0")
     first = settings.first_step if settings.first_step is not None else min(1e-2, t_end)
     largest = float(settings.max_step if settings.max_step is not None else np.inf)
-    kernel = codegen.adaptive_batch_kernel(tableau, stack.template)
+    kernel = codegen.adaptive_batch_kernel(tableau, stack.template, fma=settings.fma)
     final, time, status, steps, rejected = kernel(
         _lanes_last("matrices", stack.matrices, m, (n, n)),
         _lanes_last("vectors", stack.vectors, m, stack.vectors.shape[1:]),
@@ -244,6 +244,7 @@ def integrate_batch(
     bound: float | np.ndarray | None = None,
     block: int = BLOCK,
     signal: int | None = None,
+    fma: bool = False,
 ) -> BatchResult:
     """Integrate many trajectories ``y' = f_t(y)`` at once with RK4 (fixed step).
 
@@ -279,6 +280,10 @@ def integrate_batch(
         Hermite interpolant there, exactly as :func:`aeroharvest.analysis.peaks.peaks` finds them
         on the full history ``(t, y[:, signal], f(y)[:, signal])``. A run that stops early keeps
         the peaks found up to (and in) the step where it stopped.
+    fma
+        Let the kernel fuse multiplies and adds into FMA instructions (about 1.2x faster; the
+        results differ in the last bits from the strict kernel's and from single runs', see
+        :class:`~aeroharvest.integrators.settings.IntegratorSettings`).
 
     Returns
     -------
@@ -328,7 +333,9 @@ def integrate_batch(
     bounds = np.full(n, np.inf) if bound is None else np.asarray(bound, dtype=float)
     bounds = np.broadcast_to(bounds, (n,)).copy()
     check_fixed_step(RK4, stack.matrices, float(dt))
-    kernel = codegen.batch_kernel(RK4, template)
+    if not isinstance(fma, bool):
+        raise ParameterError(f"fma = {fma!r}: true or false")
+    kernel = codegen.batch_kernel(RK4, template, fma=fma)
     final, max_abs, mean_square, status, steps, count, times, values = kernel(
         _lanes_last("matrices", stack.matrices, m, (n, n)),
         _lanes_last("vectors", stack.vectors, m, stack.vectors.shape[1:]),

@@ -356,6 +356,9 @@ def _start(field: VectorField) -> list[str]:
 # lane and the single-trajectory kernel would no longer agree bit for bit (measured: they do not,
 # for DOP853 and Tsit5 with freeplay). Contraction would make DOP853 and Tsit5 about 1.3x and the
 # batch RK4 kernel about 1.4x faster on this project's machines.
+# So contraction is an option of the trajectory kernels (``IntegratorSettings(fma=True)``,
+# ``integrate_batch(..., fma=True)``): the same source with every ``fastmath=False`` made
+# ``fastmath={"contract"}``, under its own stem; a strict run never loads it.
 
 
 def _decorator(cache: bool, error_model: str = "python") -> str:
@@ -1653,25 +1656,38 @@ def _load_source(stem: str, make_source, entry: str):
     return _LOADED[key]
 
 
-def fixed_step_kernel(tableau: Tableau, field: VectorField, derivatives: bool = True):
+def contracted(source: str) -> str:
+    """``source`` with LLVM free to fuse each multiply and add into one FMA instruction."""
+    return source.replace("fastmath=False", 'fastmath={"contract"}')
+
+
+def _maybe_contracted(kind: str, make_source, fma: bool):
+    if not fma:
+        return kind, make_source
+    return f"{kind}-fma", lambda cache: contracted(make_source(cache))
+
+
+def fixed_step_kernel(
+    tableau: Tableau, field: VectorField, derivatives: bool = True, fma: bool = False
+):
     """The compiled fixed-step kernel of ``tableau`` for ``field``'s signature (without
-    ``derivatives``: keeping ``t, y`` only, see :func:`fixed_step_source`)."""
-    return _load(
-        _stem("fixed" if derivatives else "fixed-states", tableau, field),
+    ``derivatives``: keeping ``t, y`` only, see :func:`fixed_step_source`); with ``fma``, its
+    :func:`contracted` variant."""
+    kind, make = _maybe_contracted(
+        "fixed" if derivatives else "fixed-states",
         lambda cache: fixed_step_source(tableau, field, cache, derivatives),
-        "integrate",
-        tableau,
+        fma,
     )
+    return _load(_stem(kind, tableau, field), make, "integrate", tableau)
 
 
-def adaptive_kernel(tableau: Tableau, field: VectorField):
-    """The compiled adaptive kernel (embedded pair ``tableau``) for ``field``'s signature."""
-    return _load(
-        _stem("adaptive", tableau, field),
-        lambda cache: adaptive_source(tableau, field, cache),
-        "integrate",
-        tableau,
+def adaptive_kernel(tableau: Tableau, field: VectorField, fma: bool = False):
+    """The compiled adaptive kernel (embedded pair ``tableau``) for ``field``'s signature; with
+    ``fma``, its :func:`contracted` variant."""
+    kind, make = _maybe_contracted(
+        "adaptive", lambda cache: adaptive_source(tableau, field, cache), fma
     )
+    return _load(_stem(kind, tableau, field), make, "integrate", tableau)
 
 
 def step_kernel(tableau: Tableau, field: VectorField):
@@ -1703,23 +1719,20 @@ def derivative_kernel(field: VectorField):
     )
 
 
-def adaptive_batch_kernel(tableau: Tableau, field: VectorField):
-    """The compiled parallel adaptive batch kernel (see :func:`adaptive_batch_source`)."""
-    return _load(
-        _stem("adaptive-batch", tableau, field),
-        lambda cache: adaptive_batch_source(tableau, field, cache),
-        "advance",
-        tableau,
+def adaptive_batch_kernel(tableau: Tableau, field: VectorField, fma: bool = False):
+    """The compiled parallel adaptive batch kernel (see :func:`adaptive_batch_source`); with
+    ``fma``, its :func:`contracted` variant."""
+    kind, make = _maybe_contracted(
+        "adaptive-batch", lambda cache: adaptive_batch_source(tableau, field, cache), fma
     )
+    return _load(_stem(kind, tableau, field), make, "advance", tableau)
 
 
-def batch_kernel(tableau: Tableau, field: VectorField):
-    """The compiled parallel batch kernel (fixed step) for ``field``'s signature."""
-    return _load(
-        _stem("batch", tableau, field),
-        lambda cache: batch_source(tableau, field, cache),
-        "advance",
-    )
+def batch_kernel(tableau: Tableau, field: VectorField, fma: bool = False):
+    """The compiled parallel batch kernel (fixed step) for ``field``'s signature; with ``fma``,
+    its :func:`contracted` variant."""
+    kind, make = _maybe_contracted("batch", lambda cache: batch_source(tableau, field, cache), fma)
+    return _load(_stem(kind, tableau, field), make, "advance")
 
 
 def variational_kernel(tableau: Tableau, field: VectorField):

@@ -239,7 +239,9 @@ def integrate(
         n_steps = steps_for(t_end, settings.dt)
         check_fixed_step(TABLEAUS["rk4"], field.matrix, settings.dt)
         # Only the states are kept; the slopes are recomputed (same bits) when they are used.
-        kernel = codegen.fixed_step_kernel(TABLEAUS["rk4"], field, derivatives=False)
+        kernel = codegen.fixed_step_kernel(
+            TABLEAUS["rk4"], field, derivatives=False, fma=settings.fma
+        )
         t, y, _, status, saved = kernel(
             *_arguments(field), y0, 0.0, float(settings.dt), n_steps, int(every), bounds
         )
@@ -261,7 +263,7 @@ def integrate(
     largest = float(settings.max_step if settings.max_step is not None else np.inf)
     if settings.method in ADAPTIVE:
         check_adaptive(field.matrix, t_end, settings.max_steps, settings.method.upper())
-        kernel = codegen.adaptive_kernel(TABLEAUS[settings.method], field)
+        kernel = codegen.adaptive_kernel(TABLEAUS[settings.method], field, fma=settings.fma)
         t, y, f, status, saved, rejected = kernel(
             *_arguments(field),
             y0,

@@ -47,6 +47,13 @@ class IntegratorSettings:
     max_steps : int or None, optional
         Compiled adaptive methods: the most steps before a run stops with status ``max-steps``
         (default 5e7).
+    fma : bool, optional
+        Compiled methods: let the trajectory kernels fuse each multiply and add into one FMA
+        instruction (default False). About 1.15x faster for DOP853 and 1.2x for the RK4 batch
+        kernel on AVX2/AVX-512 machines, with results that differ in the last bits (about
+        ``1e-13`` relative after 10,000 RK4 steps): the paper's pinned bits hold only without it,
+        and a batch lane is no longer guaranteed to equal its single run bit for bit. The
+        shooting, continuation and peak-location kernels always evaluate in strict order.
 
     Raises
     ------
@@ -70,10 +77,18 @@ class IntegratorSettings:
     first_step: float | None = None
     max_step: float | None = None
     max_steps: int | None = None
+    fma: bool = False
 
     def __post_init__(self) -> None:
         check_choice("method", self.method, METHODS)
         set_ = object.__setattr__
+        if not isinstance(self.fma, bool):
+            raise ParameterError(f"fma = {self.fma!r}: true or false")
+        if self.fma and self.method in REFERENCE:
+            raise ParameterError(
+                f"fma = True does not apply to method = {self.method!r} (SciPy's, not compiled); "
+                f"it applies to {', '.join(FIXED_STEP + ADAPTIVE)}"
+            )
 
         def refuse(name: str, applies: str) -> None:
             value = getattr(self, name)
@@ -146,6 +161,8 @@ class IntegratorSettings:
         values = {k: v for k, v in asdict(self).items() if v is not None}
         if "method" in changes and changes["method"] != self.method:
             values = {"method": changes["method"]}
+            if self.fma and changes["method"] not in REFERENCE:
+                values["fma"] = True  # it applies to every compiled method
         values.update(changes)
         return IntegratorSettings(**values)
 
@@ -155,9 +172,9 @@ class IntegratorSettings:
         Returns
         -------
         dict
-            ``method`` and every option that applies to it and is set.
+            ``method`` and every option that applies to it and is set (``fma`` only when on).
         """
-        return {k: v for k, v in asdict(self).items() if v is not None}
+        return {k: v for k, v in asdict(self).items() if v is not None and v is not False}
 
     @classmethod
     def option_names(cls) -> tuple[str, ...]:

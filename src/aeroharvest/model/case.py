@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Hashable, Sequence
 from dataclasses import asdict, dataclass, field
 
 from aeroharvest.model.aerodynamics import (
@@ -331,3 +332,22 @@ class DimensionalSection:
             Speed, m/s.
         """
         return speed * self.omega_h * self.b
+
+
+def distinct(items: Sequence[Hashable]) -> tuple[list, list[int]]:
+    """The distinct ``items`` (by equality), first-seen order, and each item's position among
+    them. Each distinct object is hashed once: a sweep repeats one (frozen, deeply nested, so
+    slow to hash) model object at many speeds."""
+    by_id: dict[int, int] = {}  # the items hold their objects alive: ids are not reused here
+    by_value: dict[Hashable, int] = {}
+    uniques: list = []
+    index = []
+    for item in items:
+        found = by_id.get(id(item))
+        if found is None:
+            found = by_value.setdefault(item, len(uniques))
+            if found == len(uniques):
+                uniques.append(item)
+            by_id[id(item)] = found
+        index.append(found)
+    return uniques, index

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from aeroharvest.model.case import Case
+from aeroharvest.model.case import Case, distinct
 from aeroharvest.model.harvester import Harvester
 from aeroharvest.model.loads import LinearLoads
 from aeroharvest.model.system import assemble_state_matrix, section_loads
@@ -196,14 +196,18 @@ def state_matrices(cases: list[Case], speeds) -> np.ndarray:
     layouts = {case.state_labels for case in cases}
     if len(layouts) != 1:
         raise ValueError(f"cases have different state layouts: {sorted(layouts)}")
+    # each distinct (structure, aerodynamics) hashed once, then the pairs by (its number, speed)
+    uniques, which = distinct(cases)
+    section_of = distinct([(c.structure, c.aero) for c in uniques])
+    sections_of_cases = [section_of[1][k] for k in which]
     where: dict[tuple, int] = {}
     index = np.array(
         [
-            where.setdefault((c.structure, c.aero, float(u)), len(where))
-            for c, u in zip(cases, speeds, strict=True)
+            where.setdefault((s, float(u)), len(where))
+            for s, u in zip(sections_of_cases, speeds, strict=True)
         ]
     )
-    sections = [section_loads(*key) for key in where]
+    sections = [section_loads(*section_of[0][s], u) for s, u in where]
     loads = {name: np.array([getattr(x, name) for x in sections])[index] for name in _FIELDS}
     if cases[0].harvester is not None:
         part = Harvester.stacked_loads([case.harvester for case in cases])

@@ -198,7 +198,8 @@ class AeroelasticSystem:
         numpy.ndarray
             2x2, on ``(h, alpha)``.
         """
-        return self.case.structure.mass_matrix() + self.case.aero.loads(0.0).mass
+        # the same sum as section_loads', remembered there for sections a sweep shares
+        return section_loads(self.case.structure, self.case.aero, 0.0).mass.copy()
 
     def state_matrix(self, speed: float) -> np.ndarray:
         """The linear state matrix ``A(U)`` of Eq. (3) at one speed.
