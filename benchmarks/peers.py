@@ -796,8 +796,10 @@ def bench_batch_peers(
                 f"SIMD kernel ({name}), per trajectory-step",
                 f"{ratio(fused_ns, values):.2f}x ({median(fused_ns):.1f} vs "
                 f"{median(values):.1f} ns per trajectory-step)",
-                "issue 11 item 2: <= 1.0x the AVX2 one, <= 1.5x the AVX-512 one",
-                verdict(ratio(fused_ns, values) <= (1.0 if name == "AVX2" else 1.5)),
+                "issue 11 item 2: <= 1.0x the AVX2 one"
+                if name == "AVX2"
+                else "reference (256-bit vectors; the 512-bit row carries the AVX-512 target)",
+                verdict(ratio(fused_ns, values) <= 1.0) if name == "AVX2" else "n/a",
             )
         )
     if "AVX-512" in c_results:
