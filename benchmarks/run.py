@@ -135,7 +135,7 @@ def measure(sizes: Sizes, quick: bool, rows: list[Row], notes: list[str]) -> Non
         rows += kernels.batches(sizes.kernels)  # 1 and 2 threads
         numba.set_num_threads(1)
         grid = batch.batch_grid(sizes.batch_t_end)
-        batch.bench_response(grid, max(3, sizes.repeats // 2), rows, notes)
+        batch.bench_response(grid, sizes.repeats, rows, notes)
         peers.bench_batch_peers(max(3, sizes.repeats // 2), rows, notes, grid, tolerances)
         del grid
         flutter.bench_flutter(sizes, rows, notes)

@@ -161,25 +161,26 @@ def _batch(
         fma=settings.fma,
     )
     h_dot, alpha_dot = labels.index("h_dot"), labels.index("alpha_dot")
-    # one pass over Python lists (one list of all M messages, built once, not once per row)
-    messages = result.messages()
-    codes, mean_square, max_abs = (
-        result.status.tolist(),
-        result.mean_square.tolist(),
-        result.max_abs.tolist(),
-    )
-    amplitudes = [f"max_abs_{label}" for label in labels]
-    voltage = labels.index("v") if "v" in labels else None
-    rows = []
-    for k, case in enumerate(cases):
-        row = {
-            "status": STATUS_NAMES[codes[k]],
-            "message": messages[k],
-            "P_h": case.structure.zeta_h * mean_square[k][h_dot],
-            "P_alpha": case.structure.zeta_alpha * mean_square[k][alpha_dot],
-        }
-        if case.harvester is not None:
-            row["P_e"] = mean_square[k][voltage] / case.harvester.lam
-        row.update(zip(amplitudes, max_abs[k], strict=True))
-        rows.append(row)
+
+    # column by column over the distinct cases' parameters (the same IEEE products and quotients
+    # as row by row), then one dict per row
+    def per_run(values) -> np.ndarray:
+        return np.array(values)[which]
+
+    mean_square = result.mean_square
+    columns = {
+        "status": [STATUS_NAMES[code] for code in result.status.tolist()],
+        "message": result.messages(),
+        "P_h": (per_run([c.structure.zeta_h for c in uniques]) * mean_square[:, h_dot]).tolist(),
+        "P_alpha": (
+            per_run([c.structure.zeta_alpha for c in uniques]) * mean_square[:, alpha_dot]
+        ).tolist(),
+    }
+    if "v" in labels:  # one layout per group: all have a harvester or none
+        lam = per_run([c.harvester.lam for c in uniques])
+        columns["P_e"] = (mean_square[:, labels.index("v")] / lam).tolist()
+    for j, label in enumerate(labels):
+        columns[f"max_abs_{label}"] = result.max_abs[:, j].tolist()
+    names = list(columns)
+    rows = [dict(zip(names, values, strict=True)) for values in zip(*columns.values(), strict=True)]
     return rows
