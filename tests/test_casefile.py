@@ -1,6 +1,8 @@
 """Case files, presets and overrides; every bad input names the key, the value and what is allowed."""
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from aeroharvest import ParameterError, load_case, to_toml, with_overrides
 from aeroharvest.presets import PRESETS
@@ -143,3 +145,25 @@ def test_custom_wagner_coefficients_survive_the_case_file(tmp_path):
     assert flutter(again).speed == flutter(custom).speed != flutter(base).speed
     with pytest.raises(ParameterError, match="wagner_A1 applies only"):
         with_overrides(load_case("seed-quasi-steady"), ["aero.wagner_A1=0.2"])
+
+
+@given(
+    st.one_of(
+        st.floats(allow_nan=False).map(repr),
+        st.integers(min_value=-(10**25), max_value=10**25).map(str),
+        st.from_regex(r"[+-]?[0-9_.eE]{1,12}", fullmatch=True),
+    )
+)
+def test_a_value_parses_as_toml_parses_it(raw):
+    """The fast path for plain numbers in --set values gives TOML's value and type."""
+    import tomllib
+
+    from aeroharvest.casefile import _parse_value
+
+    try:
+        expected = tomllib.loads(f"value = {raw}")["value"]
+    except tomllib.TOMLDecodeError:
+        expected = raw  # a bare word
+    got = _parse_value(raw)
+    assert type(got) is type(expected)
+    assert got == expected or (got != got and expected != expected)

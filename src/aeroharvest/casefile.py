@@ -22,8 +22,8 @@ names the key, the value and what is allowed.
 
 from __future__ import annotations
 
-import copy
 import os
+import re
 import stat
 import tomllib
 from pathlib import Path
@@ -424,7 +424,18 @@ def _parse_toml(text: str, source: str) -> dict:
         raise ParameterError(f"{source}: not valid TOML: {exc}") from None
 
 
+# TOML's plain decimal integers and floats (no underscores, no leading zeros, digits on both sides
+# of a point): what Python's int() and float() read the same way, without a TOML parse each
+_TOML_INTEGER = re.compile(r"[+-]?(?:0|[1-9][0-9]*)")
+_TOML_FLOAT = re.compile(r"[+-]?(?:0|[1-9][0-9]*)(?:\.[0-9]+)?(?:[eE][+-]?[0-9]+)?")
+
+
 def _parse_value(raw: str) -> object:
+    if _TOML_INTEGER.fullmatch(raw):
+        if len(raw) < 19:  # long ones: TOML's own bounds and errors
+            return int(raw)
+    elif _TOML_FLOAT.fullmatch(raw):
+        return float(raw)
     try:
         table = tomllib.loads(f"value = {raw}")
     except tomllib.TOMLDecodeError:
@@ -434,6 +445,31 @@ def _parse_value(raw: str) -> object:
     if set(table) != {"value"}:  # e.g. "1\nother = 2": one value, not more TOML
         raise ParameterError(f"value {raw[:40]!r} is not a single value")
     return table["value"]
+
+
+_TABLES: dict[int, tuple[Case, dict]] = {}
+
+
+def _table_of(case: Case) -> dict:
+    """:func:`case_to_table` of ``case``, remembered for the last few case objects (a sweep
+    applies its assignments to one base case at every point). Callers copy it before changing it."""
+    found = _TABLES.get(id(case))
+    if found is not None and found[0] is case:
+        return found[1]
+    table = case_to_table(case)
+    if len(_TABLES) >= 8:
+        _TABLES.pop(next(iter(_TABLES)))
+    _TABLES[id(case)] = (case, table)  # the case kept: its id is not reused while here
+    return table
+
+
+def _copied(table):
+    """A copy of a case table's nested dicts and lists (the leaves, numbers and strings, shared)."""
+    if isinstance(table, dict):
+        return {key: _copied(value) for key, value in table.items()}
+    if isinstance(table, list):
+        return [_copied(value) for value in table]
+    return table
 
 
 def with_overrides(
@@ -470,7 +506,7 @@ def with_overrides(
     >>> ah.with_overrides(case, drop_harvester=True).state_labels
     ('h', 'alpha', 'h_dot', 'alpha_dot')
     """
-    table = copy.deepcopy(case_to_table(case))
+    table = _copied(_table_of(case))
     explicit: set[str] = set()
     for assignment in assignments:
         if "=" not in assignment or "." not in assignment.split("=", 1)[0]:
