@@ -99,6 +99,26 @@ def build_folder() -> str | None:
     return gcc
 
 
+def run_wide(script: str):
+    """The JSON that ``script`` (Python) prints last, run in a subprocess whose Numba compiles for
+    512-bit vectors (``NUMBA_CPU_FEATURES=-prefer-256-bit``; Numba reads its CPU features once per
+    process) on one thread. Raises ``SubprocessError``, ``ValueError`` or ``IndexError`` if it
+    cannot."""
+    import json
+    import sys
+
+    env = dict(os.environ, NUMBA_CPU_FEATURES="-prefer-256-bit", NUMBA_NUM_THREADS="1")
+    done = subprocess.run(
+        [sys.executable, "-c", script],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=1800,
+    )
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
 def compile_c(gcc: str, flags: list[str], source: Path, executable: Path) -> str | None:
     """``gcc flags -o executable source -lm``; returns gcc's complaint if it fails."""
     done = subprocess.run(

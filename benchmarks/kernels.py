@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import subprocess
 import sys
@@ -47,6 +46,7 @@ from common import (
     median,
     paper_problem,
     ratio,
+    run_wide,
     table,
 )
 from scipy.integrate import solve_ivp
@@ -350,19 +350,10 @@ def batches(sizes: Sizes) -> list[Row]:
                 "met" if speedup >= 1.8 else "MISSED",
             )
         )
-    env = dict(os.environ, NUMBA_CPU_FEATURES="-prefer-256-bit", NUMBA_NUM_THREADS="1")
     here = os.path.dirname(os.path.abspath(__file__))
     script = _WIDE.format(here=here, m=m, n_steps=n_steps, rounds=sizes.rounds)
     try:
-        done = subprocess.run(
-            [sys.executable, "-c", script],
-            env=env,
-            capture_output=True,
-            text=True,
-            check=True,
-            timeout=1800,
-        )
-        wide, wide_fused = json.loads(done.stdout.strip().splitlines()[-1])
+        wide, wide_fused = run_wide(script)
         rows.append(
             Row(
                 "3. batch RK4 with 512-bit vectors (NUMBA_CPU_FEATURES=-prefer-256-bit)",

@@ -33,10 +33,8 @@ A peer that cannot be imported or built is skipped with the reason in its row.
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import subprocess
-import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -54,6 +52,7 @@ from common import (
     match_tolerance,
     median,
     ratio,
+    run_wide,
     verdict,
 )
 from common import missing as _missing
@@ -707,17 +706,8 @@ def _wide_fused_ns(batch: dict, rounds: int) -> list[float] | str:
     for 512-bit vectors (a subprocess: Numba reads its CPU features once), or why not."""
     here = os.path.dirname(os.path.abspath(__file__))
     script = _WIDE_BATCH.format(here=here, t_end=batch["t_end"], rounds=rounds)
-    env = dict(os.environ, NUMBA_CPU_FEATURES="-prefer-256-bit", NUMBA_NUM_THREADS="1")
     try:
-        done = subprocess.run(
-            [sys.executable, "-c", script],
-            env=env,
-            capture_output=True,
-            text=True,
-            check=True,
-            timeout=1800,
-        )
-        return json.loads(done.stdout.strip().splitlines()[-1])
+        return run_wide(script)
     except (subprocess.SubprocessError, ValueError, IndexError) as error:
         return f"skipped: {error}"
 

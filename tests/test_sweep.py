@@ -355,18 +355,28 @@ def test_response_batch_builds_each_case_signature_once(monkeypatch):
 
     from aeroharvest import ResponseSettings, presets, response_batch
     from aeroharvest.analysis import grouping
+    from aeroharvest.analysis import response as response_module
 
     calls = []
     original = grouping.kernel_key
 
-    def counting(case):
+    def counting(case, systems=None):
         calls.append(case)
-        return original(case)
+        return original(case, systems)
 
     monkeypatch.setattr(grouping, "kernel_key", counting)
     case = presets.seed_quasi_steady()
     other = dataclasses.replace(case, harvester=dataclasses.replace(case.harvester, kappa=3e-6))
     settings = ResponseSettings(t_end=1.0, dt=0.02, window=0.5)
+    built = []
+    original_system = response_module.AeroelasticSystem
+
+    def counting_systems(case):
+        built.append(case)
+        return original_system(case)
+
+    monkeypatch.setattr(response_module, "AeroelasticSystem", counting_systems)
     rows = response_batch([case] * 20 + [other] * 20, [1.5] * 40, settings)
     assert len(rows) == 40
     assert len(calls) == 2
+    assert not built  # the batch reuses the systems its grouping built for the keys

@@ -139,7 +139,9 @@ def _batch(
     uniques, positions = distinct(cases)
     which = np.array(positions)
     built = built or {}
-    systems = [built.get(case) or AeroelasticSystem(case) for case in uniques]
+    systems = [
+        AeroelasticSystem(case) if built.get(case) is None else built[case] for case in uniques
+    ]
     labels = systems[0].labels
     templates = [VectorField(matrix=np.eye(len(labels)), terms=s.terms) for s in systems]
     stack = FieldStack(
