@@ -49,7 +49,7 @@ class IntegratorSettings:
         (default 5e7).
     fma : bool, optional
         Compiled methods: let the trajectory kernels fuse each multiply and add into one FMA
-        instruction (default False). About 1.15x faster for DOP853 and 1.2x for the RK4 batch
+        instruction (default False). About 1.15 to 1.25x faster for DOP853 and 1.2x for the RK4 batch
         kernel on AVX2/AVX-512 machines, with results that differ in the last bits (about
         ``1e-13`` relative after 10,000 RK4 steps): the paper's pinned bits hold only without it,
         and a batch lane is no longer guaranteed to equal its single run bit for bit. The
