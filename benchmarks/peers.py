@@ -378,10 +378,10 @@ def bench_single_peers(
                 f"default) / {peer.name}",
                 f"{mine:.3f}x; {peer.name} / aeroharvest RK4 end-only {median(over_rk4[key]):.2f}x "
                 f"(rtol {rtol:.2e}, {steps_text}error {error:.2e} vs RK4's {target:.2e})",
-                "reference (the best method is the fma row)"
+                "<= 1.0x (the strict default; fma=True in the next row)"
                 if compiled
                 else "reference, no target",
-                "n/a",
+                verdict(mine <= 1.0) if compiled else "n/a",
             )
         )
         if compiled:
@@ -769,6 +769,7 @@ def bench_batch_peers(
     # the C programs time themselves (no process start-up), once per round as ours
     for name, values in c_results.items():
         values = values[-rounds:]
+        limit = 1.0 if name == "AVX2" else 1.5
         rows.append(
             Row(
                 f"9. batch RK4, {m} trajectories, one core: integrate_batch (strict, the "
@@ -776,8 +777,8 @@ def bench_batch_peers(
                 "per trajectory-step",
                 f"{ratio(ours_ns, values):.2f}x ({median(ours_ns):.1f} vs {median(values):.1f} "
                 "ns per trajectory-step)",
-                "reference (the target is on the fma row)",
-                "n/a",
+                f"<= {limit:.1f}x the {name} one (the strict default; fma=True in the next rows)",
+                verdict(ratio(ours_ns, values) <= limit),
             )
         )
         rows.append(

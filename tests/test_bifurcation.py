@@ -283,7 +283,7 @@ def test_the_branch_powers_load_rows_from_their_speed_expansion_equal_the_loads(
             assert np.max(np.abs(got - want)) <= 1e-14 * np.max(np.abs(want))
 
 
-@pytest.mark.parametrize("reference_shift", [0.0, 1e-3])
+@pytest.mark.parametrize("reference_shift", [None, 0.0, 1e-3])
 def test_the_compiled_shooting_jacobian_equals_finite_differences_of_its_residual(
     reference_shift,
 ):
@@ -298,7 +298,8 @@ def test_the_compiled_shooting_jacobian_equals_finite_differences_of_its_residua
         family, ah.ContinuationSettings(), scale / scale[0], point.period, point.value
     )
     x = problem.pack(point.states, point.period, point.value)
-    reference = x + reference_shift  # the phase row against another point too
+    # the phase row against the point itself, another point, or (None) f(x_0)[h] = 0
+    reference = None if reference_shift is None else x + reference_shift
     residual, jac, _ = problem.evaluate(x, reference)
     assert np.max(np.abs(residual[:-1])) < 1e-8  # a converged cycle of the branch
     for k in range(len(x)):

@@ -15,6 +15,9 @@ from aeroharvest.integrators.batch import integrate_batch, integrate_batch_adapt
 from aeroharvest.model import AeroelasticSystem
 from aeroharvest.validation import ParameterError
 
+HAS_FMA = "fma" in llvm.get_host_cpu_features()
+needs_fma = pytest.mark.skipif(not HAS_FMA, reason="the CPU has no FMA: nothing to contract")
+
 
 @pytest.fixture(scope="module")
 def paper():
@@ -36,6 +39,7 @@ def test_fma_is_a_validated_option_that_only_shows_when_on():
         ah.ResponseSettings(fma=1)
 
 
+@needs_fma
 def test_rk4_with_fma_moves_only_the_last_bits_and_the_default_stays_strict(paper):
     field, y0 = paper
     strict = integrate(field, y0, t_end=200.0, dt=0.02, save_every=10_000)
@@ -69,12 +73,16 @@ def test_batch_kernels_with_fma_agree_with_their_strict_runs(paper):
     }
     scale = np.max(np.abs(runs[False].final_state), axis=1)[:, None]
     assert np.max(np.abs(runs[True].final_state - runs[False].final_state) / scale) < 1e-11
+    if HAS_FMA:  # the option reached the kernel: its bits differ
+        assert not np.array_equal(runs[True].final_state, runs[False].final_state)
     assert np.allclose(runs[True].mean_square, runs[False].mean_square, rtol=1e-10)
     adaptive = {
         fma: integrate_batch_adaptive(fields, starts, t_end=200.0, method="dop853", fma=fma)
         for fma in (False, True)
     }
     assert np.allclose(adaptive[True].final_state, adaptive[False].final_state, rtol=1e-8)
+    if HAS_FMA:
+        assert not np.array_equal(adaptive[True].final_state, adaptive[False].final_state)
     with pytest.raises(ParameterError, match="fma = 'on'"):
         integrate_batch(fields, starts, dt=0.02, n_steps=10, window=1, fma="on")
 
@@ -90,9 +98,13 @@ def test_response_batch_with_fma_gives_the_same_powers():
     for strict, fused in zip(rows[False], rows[True], strict=True):
         for name in ("P_h", "P_alpha", "P_e"):
             assert fused[name] == pytest.approx(strict[name], rel=1e-10)
+    if HAS_FMA:  # the setting reached the batch kernel
+        assert any(
+            fused["P_e"] != strict["P_e"] for strict, fused in zip(*rows.values(), strict=True)
+        )
 
 
-@pytest.mark.skipif("fma" not in llvm.get_host_cpu_features(), reason="the CPU has no FMA")
+@needs_fma
 def test_the_contracted_batch_kernel_is_compiled_to_packed_fma_instructions(paper):
     """The contracted batch kernel's assembly, compiled here (cached code cannot be inspected);
     the strict one has none (tests/test_batch_kernels.py)."""

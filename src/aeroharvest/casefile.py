@@ -25,6 +25,7 @@ from __future__ import annotations
 import os
 import re
 import stat
+import threading
 import tomllib
 from pathlib import Path
 
@@ -448,19 +449,21 @@ def _parse_value(raw: str) -> object:
 
 
 _TABLES: dict[int, tuple[Case, dict]] = {}
+_TABLES_LOCK = threading.Lock()  # sweeps' Dask workers may be threads of one process
 
 
 def _table_of(case: Case) -> dict:
-    """:func:`case_to_table` of ``case``, remembered for the last few case objects (a sweep
-    applies its assignments to one base case at every point). Callers copy it before changing it."""
-    found = _TABLES.get(id(case))
-    if found is not None and found[0] is case:
-        return found[1]
-    table = case_to_table(case)
-    if len(_TABLES) >= 8:
-        _TABLES.pop(next(iter(_TABLES)))
-    _TABLES[id(case)] = (case, table)  # the case kept: its id is not reused while here
-    return table
+    """A copy of :func:`case_to_table` of ``case``; the table itself is remembered for the last few
+    case objects (a sweep applies its assignments to one base case at every point)."""
+    with _TABLES_LOCK:
+        found = _TABLES.get(id(case))
+    if found is None or found[0] is not case:
+        found = (case, case_to_table(case))  # the case kept: its id is not reused while here
+        with _TABLES_LOCK:
+            if len(_TABLES) >= 8:
+                _TABLES.pop(next(iter(_TABLES)))
+            _TABLES[id(case)] = found
+    return _copied(found[1])
 
 
 def _copied(table):
@@ -506,7 +509,7 @@ def with_overrides(
     >>> ah.with_overrides(case, drop_harvester=True).state_labels
     ('h', 'alpha', 'h_dot', 'alpha_dot')
     """
-    table = _copied(_table_of(case))
+    table = _table_of(case)
     explicit: set[str] = set()
     for assignment in assignments:
         if "=" not in assignment or "." not in assignment.split("=", 1)[0]:

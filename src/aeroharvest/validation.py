@@ -73,6 +73,13 @@ def check_range(
     return number
 
 
+def check_bool(field: str, value: object) -> bool:
+    """Return ``value`` if it is True or False, or raise naming ``field``."""
+    if not isinstance(value, bool):
+        raise ParameterError(f"{field} = {value!r}: true or false")
+    return value
+
+
 def check_choice(field: str, value: object, choices: tuple[str, ...]) -> str:
     """Return ``value`` if it is one of ``choices``, or raise listing them."""
     if not isinstance(value, str) or value not in choices:

@@ -679,7 +679,7 @@ def _step(jac, residual, arclength, fixed_value: bool) -> np.ndarray | None:
 class _Solution:
     x: np.ndarray
     jacobian: np.ndarray  # the (mn+1, mn+2) rows of cycle and phase at x
-    runs: list
+    runs: np.ndarray  # the segments' derivatives, (m, n, n)
     iterations: int
 
 

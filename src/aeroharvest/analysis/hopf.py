@@ -33,6 +33,7 @@ from aeroharvest import _display
 from aeroharvest.analysis.parameters import ParameterAxis
 from aeroharvest.analysis.stability import (
     FlutterSettings,
+    LinearFlutter,
     _eigenvalues_of_stack,
     _oscillatory_growth,
     linear_flutter,
@@ -332,11 +333,7 @@ def hopf(
     from aeroharvest.casefile import as_case
 
     case = as_case(case)
-    if not case.aero.time_domain:
-        raise ParameterError(
-            f"aero.model = {case.aero.model_name!r} has no state matrix to normalise (it is "
-            "frequency-domain only): use 'unsteady' or 'peters' for the Hopf analysis"
-        )
+    _check_time_domain(case)
     axis = ParameterAxis(case, parameter, speed)
     if axis.is_speed:
         if range is not None:
@@ -359,9 +356,39 @@ def hopf(
     return _classified(axis, base, value, frequency)
 
 
-def hopf_of_flutter(case: Case, flutter) -> HopfPoint:
-    """The Hopf point in the speed at ``flutter`` (what :func:`linear_flutter` found for
-    ``case``), and its type: :func:`hopf` without finding the flutter speed again."""
+def _check_time_domain(case: Case) -> None:
+    if not case.aero.time_domain:
+        raise ParameterError(
+            f"aero.model = {case.aero.model_name!r} has no state matrix to normalise (it is "
+            "frequency-domain only): use 'unsteady' or 'peters' for the Hopf analysis"
+        )
+
+
+def hopf_of_flutter(case: Case, flutter: LinearFlutter) -> HopfPoint:
+    """The Hopf point in the speed at a flutter speed already found, and its type.
+
+    :func:`hopf` for the speed without searching for the flutter speed again.
+
+    Parameters
+    ----------
+    case : Case
+        The case, with a time-domain aerodynamic model.
+    flutter : LinearFlutter
+        What :func:`linear_flutter` found for ``case``.
+
+    Returns
+    -------
+    HopfPoint
+        As :func:`hopf` returns it.
+
+    Raises
+    ------
+    ParameterError
+        If the model is frequency-domain only, or ``flutter`` is another case's.
+    """
+    _check_time_domain(case)
+    if flutter.case != case:
+        raise ParameterError("flutter: the linear flutter result of another case")
     axis = ParameterAxis(case)
     base = {"case": case, "parameter": axis.describe(), "speed": None}
     if flutter.speed is None:

@@ -33,8 +33,27 @@ def shooting_rows(
     """Residual ``(mn+1,)`` and Jacobian ``(mn+1, mn+2)`` of the cycle and phase rows.
 
     Row block ``i`` is ``(x_{i+1} - Phi(x_i))/s``; the last row is the phase
-    ``sum direction . (x/s - reference)`` (``reference`` already scaled). ``period_factor`` is
-    ``T0/m`` and ``value_factor`` is ``p0``: the chain rule of the scaled period and parameter.
+    ``sum direction . (x/s - reference)``.
+
+    Parameters
+    ----------
+    states, ends, f_ends : numpy.ndarray
+        ``(m, n)``: the segments' starts ``x_i``, their ends ``Phi(x_i)`` and ``f`` at the ends.
+    tangents : numpy.ndarray
+        ``(m, n, n)``: ``dPhi/dx_i``.
+    d_value : numpy.ndarray
+        ``(m, n)``: ``dPhi/dp``.
+    scale : numpy.ndarray
+        ``(n,)``: the states' scale ``s``.
+    period_factor, value_factor : float
+        ``T0/m`` and ``p0``: the chain rule of the scaled period and parameter.
+    direction, reference : numpy.ndarray
+        ``(m, n)``: the phase row's direction and its reference point (scaled).
+
+    Returns
+    -------
+    residual, jacobian : numpy.ndarray
+        ``(mn+1,)`` and ``(mn+1, mn+2)``, in the scaled unknowns.
     """
     m, n = states.shape
     size = m * n
@@ -61,9 +80,30 @@ def shooting_rows(
 
 @_jit
 def newton_step(jac, residual, tangent, arc_residual, fixed_value):
-    """Newton's update of the unknowns: the cycle and phase rows bordered by the pseudo-arclength
-    row ``tangent . dX = -arc_residual``, or (``fixed_value``) with the parameter's column dropped.
-    Raises ``LinAlgError`` where the system is singular."""
+    """Newton's update of the unknowns.
+
+    Parameters
+    ----------
+    jac, residual : numpy.ndarray
+        What :func:`shooting_rows` returns.
+    tangent : numpy.ndarray
+        ``(mn+2,)``: the pseudo-arclength row, ``tangent . dX = -arc_residual`` (unused when
+        ``fixed_value``).
+    arc_residual : float
+        The pseudo-arclength row's residual.
+    fixed_value : bool
+        Hold the parameter: drop its column instead of bordering.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``dX``: ``(mn+2,)``, or ``(mn+1,)`` with the parameter held.
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        Where the system is singular.
+    """
     rows = jac.shape[0]
     if fixed_value:
         system = np.ascontiguousarray(jac[:, :-1])
@@ -80,7 +120,18 @@ def newton_step(jac, residual, tangent, arc_residual, fixed_value):
 
 @_jit
 def monodromy(tangents):
-    """The product ``dPhi_{m-1} .. dPhi_0`` of the segments' derivatives ``(m, n, n)``."""
+    """The monodromy matrix.
+
+    Parameters
+    ----------
+    tangents : numpy.ndarray
+        ``(m, n, n)``: the segments' derivatives ``dPhi_i``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, n)``: ``dPhi_{m-1} .. dPhi_0``.
+    """
     m, n, _ = tangents.shape
     product = np.eye(n)
     for i in range(m):

@@ -20,7 +20,7 @@ from aeroharvest.integrators.batch import integrate_batch
 from aeroharvest.model import AeroelasticSystem, Case
 from aeroharvest.model.case import distinct
 from aeroharvest.model.impedance_stack import state_matrices
-from aeroharvest.validation import ParameterError, check_range
+from aeroharvest.validation import ParameterError, check_bool, check_range
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -60,8 +60,7 @@ class ResponseSettings:
     fma: bool = False
 
     def __post_init__(self) -> None:
-        if not isinstance(self.fma, bool):
-            raise ParameterError(f"response.fma = {self.fma!r}: true or false")
+        check_bool("response.fma", self.fma)
         check_range("response.t_end", self.t_end, above=0.0)
         check_range("response.dt", self.dt, above=0.0)
         check_range("response.window", self.window, above=0.0, at_most=self.t_end)
@@ -115,12 +114,15 @@ def response_batch(
     settings = settings or ResponseSettings()
     if len(cases) != len(speeds):
         raise ParameterError("response_batch needs one speed per case")
-    try:
-        values = np.asarray(speeds, dtype=float).reshape(-1)
-        bad = np.flatnonzero(~(np.isfinite(values) & (values >= 0.0))).tolist()
-        bad += [k for k, v in enumerate(speeds) if isinstance(v, bool)]
-    except (TypeError, ValueError):  # not all numbers: find which
+    plain = all(isinstance(v, int | float) and not isinstance(v, bool) for v in speeds)
+    try:  # plain Python or NumPy numbers: checked at once; anything else one by one
+        values = np.array(speeds, dtype=float) if plain else None
+    except OverflowError:
+        values = None
+    if values is None:
         bad = list(range(len(speeds)))
+    else:
+        bad = np.flatnonzero(~(np.isfinite(values) & (values >= 0.0))).tolist()
     for k in sorted(bad):
         check_range("speed", speeds[k], at_least=0.0)  # the first bad one's message
     pairs = list(zip(cases, speeds, strict=True))

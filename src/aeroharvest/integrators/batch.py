@@ -42,7 +42,7 @@ from aeroharvest.integrators.settings import IntegratorSettings
 from aeroharvest.integrators.step_stability import check_fixed_step
 from aeroharvest.integrators.tableaus import RK4, TABLEAUS
 from aeroharvest.integrators.vector_field import FieldStack, VectorField
-from aeroharvest.validation import ParameterError, check_range
+from aeroharvest.validation import ParameterError, check_bool, check_range
 
 #: Trajectories per block: a block's work arrays (a few ``n * BLOCK`` doubles) stay in L1.
 BLOCK = 64
@@ -320,6 +320,7 @@ def integrate_batch(
             parameters=np.broadcast_to(stack.parameters, (m,) + stack.parameters.shape[1:]),
             template=template,
         )
+    check_bool("fma", fma)
     check_range("dt", dt, above=0.0)
     check_range("n_steps", n_steps, at_least=1)
     check_range("window", window, at_least=1, at_most=n_steps)
@@ -333,8 +334,6 @@ def integrate_batch(
     bounds = np.full(n, np.inf) if bound is None else np.asarray(bound, dtype=float)
     bounds = np.broadcast_to(bounds, (n,)).copy()
     check_fixed_step(RK4, stack.matrices, float(dt))
-    if not isinstance(fma, bool):
-        raise ParameterError(f"fma = {fma!r}: true or false")
     kernel = codegen.batch_kernel(RK4, template, fma=fma)
     final, max_abs, mean_square, status, steps, count, times, values = kernel(
         _lanes_last("matrices", stack.matrices, m, (n, n)),

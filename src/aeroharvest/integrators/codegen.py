@@ -1658,6 +1658,8 @@ def _load_source(stem: str, make_source, entry: str):
 
 def contracted(source: str) -> str:
     """``source`` with LLVM free to fuse each multiply and add into one FMA instruction."""
+    if "fastmath=False" not in source:  # the decorators changed: fma would silently do nothing
+        raise RuntimeError("generated source without fastmath=False: cannot contract it")
     return source.replace("fastmath=False", 'fastmath={"contract"}')
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
-from aeroharvest.validation import ParameterError, check_choice, check_range
+from aeroharvest.validation import ParameterError, check_bool, check_choice, check_range
 
 #: Fixed-step methods, then adaptive ones (compiled), then SciPy's reference.
 FIXED_STEP = ("rk4",)
@@ -52,8 +52,9 @@ class IntegratorSettings:
         instruction (default False). About 1.15 to 1.25x faster for DOP853 and 1.2x for the RK4 batch
         kernel on AVX2/AVX-512 machines, with results that differ in the last bits (about
         ``1e-13`` relative after 10,000 RK4 steps): the paper's pinned bits hold only without it,
-        and a batch lane is no longer guaranteed to equal its single run bit for bit. The
-        shooting, continuation and peak-location kernels always evaluate in strict order.
+        and a batch lane is no longer guaranteed to equal its single run bit for bit. It applies
+        wherever these settings integrate (``simulate``, ``limit_cycle``'s runs, the search); the
+        variational, continuation and peak-location kernels always evaluate in strict order.
 
     Raises
     ------
@@ -82,8 +83,7 @@ class IntegratorSettings:
     def __post_init__(self) -> None:
         check_choice("method", self.method, METHODS)
         set_ = object.__setattr__
-        if not isinstance(self.fma, bool):
-            raise ParameterError(f"fma = {self.fma!r}: true or false")
+        check_bool("fma", self.fma)
         if self.fma and self.method in REFERENCE:
             raise ParameterError(
                 f"fma = True does not apply to method = {self.method!r} (SciPy's, not compiled); "

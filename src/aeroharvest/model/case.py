@@ -335,9 +335,23 @@ class DimensionalSection:
 
 
 def distinct(items: Sequence[Hashable]) -> tuple[list, list[int]]:
-    """The distinct ``items`` (by equality), first-seen order, and each item's position among
-    them. Each distinct object is hashed once: a sweep repeats one (frozen, deeply nested, so
-    slow to hash) model object at many speeds."""
+    """The distinct ``items`` (by equality) and each item's position among them.
+
+    Objects are looked up by identity before they are hashed: a sweep repeats one (frozen,
+    deeply nested, so slow to hash) model object at many speeds.
+
+    Parameters
+    ----------
+    items : sequence of hashable
+        Cases, or any frozen model objects.
+
+    Returns
+    -------
+    uniques : list
+        The distinct items, in first-seen order.
+    positions : list of int
+        For each item, the index of its equal in ``uniques``.
+    """
     by_id: dict[int, int] = {}  # the items hold their objects alive: ids are not reused here
     by_value: dict[Hashable, int] = {}
     uniques: list = []
