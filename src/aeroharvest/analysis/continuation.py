@@ -48,6 +48,7 @@ from aeroharvest.integrators import codegen
 from aeroharvest.integrators.driver import flow
 from aeroharvest.integrators.tableaus import TABLEAUS
 from aeroharvest.model import Case
+from aeroharvest.model.loads import speed_expansion
 from aeroharvest.validation import ParameterError, check_choice, check_range
 
 BIFURCATIONS = ("fold", "period-doubling", "torus")
@@ -384,10 +385,9 @@ class CaseFamily:
         if not self.axis.is_speed:
             return self._load_rows_at(self.axis.case_at(value), self.axis.speed_at(value))
         if self._speed_rows is None:
-            at = [self._load_rows_at(self.axis.case, u) for u in (0.0, 1.0, -1.0)]
+            case = self.axis.case
             self._speed_rows = tuple(
-                (zero, 0.5 * (plus - minus), 0.5 * (plus + minus) - zero)
-                for zero, plus, minus in zip(*at, strict=True)
+                speed_expansion(lambda u, k=k: self._load_rows_at(case, u)[k]) for k in (0, 1)
             )
         u = float(value)
         p_rows, q_rows = ((c0 + u * c1 + u * u * c2) for c0, c1, c2 in self._speed_rows)

@@ -15,7 +15,7 @@ import numpy as np
 
 from aeroharvest.model.case import Case, distinct
 from aeroharvest.model.harvester import Harvester
-from aeroharvest.model.loads import LinearLoads
+from aeroharvest.model.loads import LinearLoads, speed_expansion
 from aeroharvest.model.system import assemble_state_matrix, section_loads
 
 _FIELDS = LinearLoads.FIELDS
@@ -68,12 +68,14 @@ class ImpedanceStack:
         index = np.array([where.setdefault((c.structure, c.aero), len(where)) for c in cases])
         expansions = []
         for structure, aero in where:
-            at = [section_loads(structure, aero, u) for u in (0.0, 1.0, -1.0)]
             expansions.append(
                 {
-                    name: (x0, 0.5 * (xp - xm), 0.5 * (xp + xm) - x0)
+                    name: speed_expansion(
+                        lambda u, s=structure, a=aero, name=name: getattr(
+                            section_loads(s, a, u), name
+                        )
+                    )
                     for name in _FIELDS
-                    for x0, xp, xm in [tuple(getattr(a, name) for a in at)]
                 }
             )
         coefficients = {

@@ -102,3 +102,22 @@ def impedance_doc(summary: str):
         return method
 
     return apply
+
+
+def speed_expansion(at) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(c0, c1, c2)`` with ``x(U) = c0 + U c1 + U^2 c2``, from ``x = at(U)`` at ``U = 0, 1, -1``.
+
+    Exact for what is quadratic in the speed, as every part's loads and so ``A(U)`` are.
+
+    Parameters
+    ----------
+    at : callable
+        ``at(U)``, an array for one speed.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        The three coefficients, each shaped as ``at(U)``.
+    """
+    zero, plus, minus = at(0.0), at(1.0), at(-1.0)
+    return zero, 0.5 * (plus - minus), 0.5 * (plus + minus) - zero

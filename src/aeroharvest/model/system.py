@@ -24,7 +24,7 @@ import numpy as np
 
 from aeroharvest.integrators.vector_field import FieldStack, Term, VectorField, signature_of
 from aeroharvest.model.case import Case
-from aeroharvest.model.loads import LinearLoads, impedance_doc
+from aeroharvest.model.loads import LinearLoads, impedance_doc, speed_expansion
 from aeroharvest.model.nonlinearity import RestoringTerm, restoring_terms
 
 
@@ -226,10 +226,7 @@ class AeroelasticSystem:
         tuple of numpy.ndarray
             ``(A0, A1, A2)``, each ``(n, n)``.
         """
-        at_zero = self.state_matrix(0.0)
-        at_plus = self.state_matrix(1.0)
-        at_minus = self.state_matrix(-1.0)
-        return at_zero, 0.5 * (at_plus - at_minus), 0.5 * (at_plus + at_minus) - at_zero
+        return speed_expansion(self.state_matrix)
 
     def state_matrices(self, speeds: np.ndarray) -> np.ndarray:
         """``A(U)`` for every speed in ``speeds``, stacked.
