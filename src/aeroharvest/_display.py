@@ -19,6 +19,11 @@ TIME = "τ = ω_h t"
 POWER = "dimensionless, Eq. (4)"
 
 
+def speeds_row(speeds: Any) -> tuple[str, str, str]:
+    """The summary row of a grid of speeds (an array or a sequence): how many, from, to."""
+    return ("speeds", f"{len(speeds)} from {speeds[0]:.6g} to {speeds[-1]:.6g}", SPEED)
+
+
 @dataclass(frozen=True)
 class Summary:
     """What a result shows: its kind, status, message and rows of ``(name, value, unit)``."""

@@ -662,14 +662,14 @@ def _solve(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
     return out if np.all(np.isfinite(out)) else None
 
 
-def _step(jac, residual, arclength, fixed_value: bool) -> np.ndarray | None:
-    """Newton's update (:func:`multiple_shooting.newton_step`), None where the system is singular."""
-    if fixed_value:
-        tangent, arc_residual = residual[:0], 0.0
-    else:
-        tangent, arc_residual = arclength[1], arclength[3]
+def _step(jac, residual, tangent=None, arc_residual: float = 0.0) -> np.ndarray | None:
+    """Newton's update (:func:`multiple_shooting.newton_step`): bordered by the arclength row
+    ``tangent``, or with the parameter held where there is none; None where it is singular."""
+    fixed = tangent is None
     try:
-        out = multiple_shooting.newton_step(jac, residual, tangent, arc_residual, fixed_value)
+        out = multiple_shooting.newton_step(
+            jac, residual, residual[:0] if fixed else tangent, arc_residual, fixed
+        )
     except np.linalg.LinAlgError:
         return None
     return out if np.all(np.isfinite(out)) else None
@@ -711,7 +711,7 @@ def _newton(
         if norm > 1e3 * previous and iteration > 2:
             return None
         previous = norm
-        delta = _step(jac, residual, None if fixed_value else (x_ref, tau, ds, arc), fixed_value)
+        delta = _step(jac, residual) if fixed_value else _step(jac, residual, tau, arc)
         if delta is None:
             return None
         if fixed_value:

@@ -122,11 +122,7 @@ class Hysteresis:
 
     def _summary(self) -> _display.Summary:
         rows = [
-            (
-                "speeds",
-                f"{len(self.speeds)} from {self.speeds[0]:.6g} to {self.speeds[-1]:.6g}",
-                _display.SPEED,
-            ),
+            _display.speeds_row(self.speeds),
             ("max_up", float(np.nanmax(self.up, initial=np.nan)), "amplitude of h, semichords"),
             ("max_down", float(np.nanmax(self.down, initial=np.nan)), "amplitude of h, semichords"),
         ]

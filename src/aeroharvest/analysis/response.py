@@ -141,9 +141,10 @@ def _batch(
     uniques, positions = distinct(cases)
     which = np.array(positions)
     built = built or {}
-    systems = [
-        AeroelasticSystem(case) if built.get(case) is None else built[case] for case in uniques
-    ]
+    systems = []
+    for case in uniques:
+        system = built.get(case)  # the one its kernel key was built from, if any
+        systems.append(AeroelasticSystem(case) if system is None else system)
     labels = systems[0].labels
     templates = [VectorField(matrix=np.eye(len(labels)), terms=s.terms) for s in systems]
     stack = FieldStack(

@@ -182,11 +182,7 @@ class EigenvalueSweep:
 
     def _summary(self) -> _display.Summary:
         rows = [
-            (
-                "speeds",
-                f"{len(self.speeds)} from {self.speeds[0]:.6g} to {self.speeds[-1]:.6g}",
-                _display.SPEED,
-            ),
+            _display.speeds_row(self.speeds),
             ("modes", self.eigenvalues.shape[1], ""),
             ("max_growth_rate", float(np.nanmax(self.growth_rate)), "Re s / ω_h"),
         ]
