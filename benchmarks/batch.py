@@ -14,8 +14,8 @@ import numpy as np
 from common import DT, Row, interleaved, log, median, ratio, verdict
 
 from aeroharvest import AeroelasticSystem, presets
-from aeroharvest.analysis.response import ResponseSettings, response_batch
-from aeroharvest.analysis.simulate import state_bounds
+from aeroharvest.analysis.time.response import ResponseSettings, response_batch
+from aeroharvest.analysis.time.simulate import state_bounds
 from aeroharvest.integrators import FieldStack
 from aeroharvest.integrators.batch import integrate_batch
 from aeroharvest.model.impedance_stack import state_matrices

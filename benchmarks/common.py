@@ -194,7 +194,7 @@ class Problem:
 
 def paper_problem(t_end: float) -> Problem:
     from aeroharvest import AeroelasticSystem, presets
-    from aeroharvest.analysis.simulate import state_bounds
+    from aeroharvest.analysis.time.simulate import state_bounds
     from aeroharvest.integrators import integrate
 
     case = presets.seed_quasi_steady()

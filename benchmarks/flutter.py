@@ -15,11 +15,8 @@ from common import Row, interleaved, log, median, ratio, timed, verdict
 
 import aeroharvest
 from aeroharvest import presets
-from aeroharvest.analysis.stability import (
-    FlutterSettings,
-    divergence_speed,
-    linear_flutter_batch,
-)
+from aeroharvest.analysis.linear.common import FlutterSettings
+from aeroharvest.analysis.linear.dispatch import divergence_speed, linear_flutter_batch
 
 
 def bench_flutter(sizes, rows: list[Row], notes: list[str]) -> None:

@@ -28,14 +28,13 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import brentq
 
-from aeroharvest.analysis.stability import (
+from aeroharvest.analysis.linear.common import FlutterSettings
+from aeroharvest.analysis.linear.eigenvalues import (
     OSCILLATORY,
-    FlutterSettings,
-    _eigenvalue_path,
-    _eigenvalues_of_stack,
-    _newton_hopf,
-    _oscillatory_growth,
+    eigenvalues_of_stack,
+    oscillatory_growth,
 )
+from aeroharvest.analysis.linear.state_space import _eigenvalue_path, _newton_hopf
 from aeroharvest.model.impedance_stack import ImpedanceStack
 
 
@@ -141,13 +140,13 @@ def bialternate(cases, settings: FlutterSettings, shift: float = -1.0) -> np.nda
     pending = np.nonzero(np.isfinite(speed))[0]
     column = np.zeros(n_cases, dtype=int)
     # stable at the start, else no flutter is reported (as the package's "unstable-at-start")
-    start = _oscillatory_growth(
-        _eigenvalues_of_stack(a0 + settings.min_speed * a1 + settings.min_speed**2 * a2)
+    start = oscillatory_growth(
+        eigenvalues_of_stack(a0 + settings.min_speed * a1 + settings.min_speed**2 * a2)
     )[0]
     pending = pending[start[pending] < 0]
     while pending.size:
         u = candidates[pending, column[pending]][:, None, None]
-        values = _eigenvalues_of_stack(a0[pending] + u * a1[pending] + u**2 * a2[pending])
+        values = eigenvalues_of_stack(a0[pending] + u * a1[pending] + u**2 * a2[pending])
         oscillatory = np.abs(values.imag) > OSCILLATORY
         distance = np.where(oscillatory, np.abs(values.real), np.inf)
         nearest = np.argmin(distance, axis=1)
@@ -172,7 +171,7 @@ def continuation(cases, settings: FlutterSettings) -> np.ndarray:
     stack, (a0, a1, a2) = _stack(cases)
     grid = settings.grid()
     n_cases = len(cases)
-    values = _eigenvalues_of_stack(a0 + grid[0] * a1 + grid[0] ** 2 * a2)
+    values = eigenvalues_of_stack(a0 + grid[0] * a1 + grid[0] ** 2 * a2)
     upper = np.where(values.imag > OSCILLATORY, values, np.nan)
     order = np.argsort(np.isnan(upper), axis=1, kind="stable")
     tracked = np.take_along_axis(upper, order, axis=1)

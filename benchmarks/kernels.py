@@ -52,7 +52,7 @@ from common import (
 from scipy.integrate import solve_ivp
 
 from aeroharvest import AeroelasticSystem, presets, simulate
-from aeroharvest.analysis.simulate import state_bounds
+from aeroharvest.analysis.time.simulate import state_bounds
 from aeroharvest.integrators import integrate
 from aeroharvest.integrators.batch import integrate_batch, integrate_batch_adaptive
 from aeroharvest.model import DegreeOfFreedomStiffness, StiffnessNonlinearity

@@ -13,7 +13,7 @@ from click.testing import CliRunner
 from scipy import integrate, linalg
 
 from aeroharvest import FlutterSettings, flutter, load_case, simulate, sweep, with_overrides
-from aeroharvest.analysis.frequency_domain import theodorsen_twin
+from aeroharvest.analysis.linear.frequency_domain import theodorsen_twin
 from aeroharvest.casefile import case_from_table, to_toml
 from aeroharvest.cli import main
 from aeroharvest.model import AeroelasticSystem, Case, PetersAerodynamics, Structure

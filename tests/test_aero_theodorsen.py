@@ -12,15 +12,15 @@ from click.testing import CliRunner
 from scipy import integrate, special
 
 from aeroharvest import FlutterSettings, flutter, load_case
-from aeroharvest.analysis.frequency_domain import (
-    jones_wagner_twin,
-    theodorsen_flutter_batch,
-    theodorsen_twin,
-)
-from aeroharvest.analysis.stability import (
+from aeroharvest.analysis.linear.dispatch import (
     divergence_speed,
     eigenvalue_sweep,
     linear_flutter_batch,
+)
+from aeroharvest.analysis.linear.frequency_domain import (
+    jones_wagner_twin,
+    theodorsen_flutter_batch,
+    theodorsen_twin,
 )
 from aeroharvest.casefile import case_from_table, to_toml
 from aeroharvest.cli import main

@@ -293,8 +293,13 @@ def test_plot_reads_the_csv_simulate_writes(tmp_path):
 
 
 def test_preset_names_work_in_every_analysis():
-    from aeroharvest import eigenvalue_sweep, eigenvalues, flutter, linear_flutter
-    from aeroharvest.analysis.stability import linear_flutter_batch
+    from aeroharvest import (
+        eigenvalue_sweep,
+        eigenvalues,
+        flutter,
+        linear_flutter,
+        linear_flutter_batch,
+    )
 
     assert linear_flutter("seed-quasi-steady").speed == flutter("seed-quasi-steady").speed
     assert linear_flutter_batch(["seed-unsteady"])[0].status == "flutter"

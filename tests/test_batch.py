@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from aeroharvest import AeroelasticSystem, ParameterError, simulate
-from aeroharvest.analysis.peaks import peaks
-from aeroharvest.analysis.simulate import state_bounds
+from aeroharvest.analysis.time.peaks import peaks
+from aeroharvest.analysis.time.simulate import state_bounds
 from aeroharvest.integrators import Term, VectorField, integrate
 from aeroharvest.integrators.batch import integrate_batch
 from aeroharvest.integrators.kernels import NON_FINITE, OUT_OF_BOUNDS, STATUS_MESSAGES, SUCCESS

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from aeroharvest import AeroelasticSystem, ParameterError, linear_flutter, presets
-from aeroharvest.analysis.simulate import state_bounds
+from aeroharvest.analysis.time.simulate import state_bounds
 from aeroharvest.integrators import RK4, FieldStack, codegen, integrate
 from aeroharvest.integrators.batch import integrate_batch, integrate_batch_adaptive
 from aeroharvest.integrators.kernels import MAX_STEPS, OUT_OF_BOUNDS, SUCCESS

@@ -8,8 +8,10 @@ import pytest
 from click.testing import CliRunner
 
 import aeroharvest as ah
-from aeroharvest.analysis.continuation import ContinuationSettings, FieldFamily, continue_family
-from aeroharvest.analysis.hopf import critical_eigenvectors, first_lyapunov_coefficient
+from aeroharvest.analysis.bifurcation.branch import ContinuationSettings
+from aeroharvest.analysis.bifurcation.continuation import continue_family
+from aeroharvest.analysis.bifurcation.families import FieldFamily
+from aeroharvest.analysis.bifurcation.hopf import critical_eigenvectors, first_lyapunov_coefficient
 from aeroharvest.casefile import with_overrides
 from aeroharvest.cli import main
 from aeroharvest.integrators import Power, Term, VectorField
@@ -95,7 +97,7 @@ def _rossler(c, a=0.2, b=0.2):
 
 
 def test_period_doubling_of_the_rossler_cycle_is_located_where_a_multiplier_is_minus_one():
-    from aeroharvest.analysis.peaks import peaks
+    from aeroharvest.analysis.time.peaks import peaks
     from aeroharvest.integrators import integrate
     from aeroharvest.integrators.driver import flow
 
@@ -271,8 +273,7 @@ def test_branch_cycles_agree_with_lco_and_the_searched_speed_is_on_a_stable_bran
     [("seed-quasi-steady", []), ("seed-unsteady", []), ("seed-unsteady", ["aero.model=peters"])],
 )
 def test_the_branch_powers_load_rows_from_their_speed_expansion_equal_the_loads(name, overrides):
-    from aeroharvest.analysis.continuation import CaseFamily
-    from aeroharvest.analysis.parameters import ParameterAxis
+    from aeroharvest.analysis.bifurcation.families import CaseFamily, ParameterAxis
 
     case = with_overrides(ah.load_case(name), overrides)
     family = CaseFamily(ParameterAxis(case), 1e3)
@@ -287,14 +288,14 @@ def test_the_branch_powers_load_rows_from_their_speed_expansion_equal_the_loads(
 def test_the_compiled_shooting_jacobian_equals_finite_differences_of_its_residual(
     reference_shift,
 ):
-    from aeroharvest.analysis import continuation
-    from aeroharvest.analysis.parameters import ParameterAxis
+    from aeroharvest.analysis.bifurcation.families import CaseFamily, ParameterAxis
+    from aeroharvest.analysis.cycles.shooting import ShootingProblem
 
     case = ah.load_case("seed-quasi-steady")
     point = ah.continue_cycles(case, stop=2.1, max_points=20).points[-1]
-    family = continuation.CaseFamily(ParameterAxis(case), 1e3)
+    family = CaseFamily(ParameterAxis(case), 1e3)
     scale = np.max(np.abs(point.states), axis=0)
-    problem = continuation._Shooting(
+    problem = ShootingProblem(
         family, ah.ContinuationSettings(), scale / scale[0], point.period, point.value
     )
     x = problem.pack(point.states, point.period, point.value)

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from aeroharvest import AeroelasticSystem, presets, simulate
-from aeroharvest.analysis.simulate import state_bounds
+from aeroharvest.analysis.time.simulate import state_bounds
 from aeroharvest.integrators.batch import integrate_batch
 
 RECORDED = {

@@ -158,12 +158,12 @@ def test_a_value_parses_as_toml_parses_it(raw):
     """The fast path for plain numbers in --set values gives TOML's value and type."""
     import tomllib
 
-    from aeroharvest.casefile import _parse_value
+    from aeroharvest.casefile import parse_value
 
     try:
         expected = tomllib.loads(f"value = {raw}")["value"]
     except tomllib.TOMLDecodeError:
         expected = raw  # a bare word
-    got = _parse_value(raw)
+    got = parse_value(raw)
     assert type(got) is type(expected)
     assert got == expected or (got != got and expected != expected)

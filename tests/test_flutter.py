@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from aeroharvest import FlutterSettings, Harvester, flutter, linear_flutter
-from aeroharvest.analysis.stability import eigenvalue_sweep
+from aeroharvest.analysis.linear.dispatch import eigenvalue_sweep
 
 from .conftest import without_harvester
 from .independent.cases import flutter_table
@@ -333,7 +333,7 @@ def harvester_cases(draw):
     min_speed=st.sampled_from([1e-3, 3.0]),
 )
 def test_flutter_batch_of_random_cases_matches_an_independent_scan_and_brentq(cases, min_speed):
-    from aeroharvest.analysis.stability import linear_flutter_batch
+    from aeroharvest.analysis.linear.dispatch import linear_flutter_batch
 
     max_speed = 40.0
     results = linear_flutter_batch(cases, FlutterSettings(min_speed=min_speed, max_speed=max_speed))
@@ -352,7 +352,7 @@ def test_flutter_batch_of_random_cases_matches_an_independent_scan_and_brentq(ca
 def test_when_newton_fails_bisection_finds_the_same_hopf_point(preset, monkeypatch):
     # Newton on det Z reporting failure for every case sends the bracket to the fallback, brentq
     # on the polished growth rate: the same point, against the independent implementation.
-    from aeroharvest.analysis import stability
+    from aeroharvest.analysis.linear import state_space as stability
 
     calls = []
     real = stability._bisect_hopf

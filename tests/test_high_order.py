@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from aeroharvest import AeroelasticSystem, linear_flutter, presets, simulate
-from aeroharvest.analysis.peaks import peaks, peaks_of, troughs_of
+from aeroharvest.analysis.time.peaks import peaks, peaks_of, troughs_of
 from aeroharvest.integrators import (
     DOP853,
     METHODS,

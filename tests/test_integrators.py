@@ -158,8 +158,8 @@ def test_without_a_writable_cache_the_kernels_compile_in_memory_to_the_same_bits
 ):
     reference = simulate(seed_qs, speed=2.1, t_end=20.0)
     adaptive = simulate(seed_qs, speed=2.1, t_end=20.0, method="rkf45")
-    monkeypatch.setattr(codegen, "_LOADED", {})
-    monkeypatch.setattr(codegen, "_cache_folder", lambda: None)
+    monkeypatch.setattr(codegen.loader, "_LOADED", {})
+    monkeypatch.setattr(codegen.loader, "_cache_folder", lambda: None)
     np.testing.assert_array_equal(simulate(seed_qs, speed=2.1, t_end=20.0).y, reference.y)
     again = simulate(seed_qs, speed=2.1, t_end=20.0, method="rkf45")
     np.testing.assert_array_equal(again.y, adaptive.y)

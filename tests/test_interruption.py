@@ -290,7 +290,7 @@ def test_the_lock_and_manifest_are_json_with_the_pid(seed_qs, tmp_path, monkeypa
 def test_ctrl_c_inside_compiled_code_stops_the_sweep_not_one_point(seed_qs, monkeypatch):
     # A signal handled as a compiled function returns comes out as a SystemError caused by the
     # KeyboardInterrupt (seen with the batch kernel): it must stop the sweep, not fail a point.
-    import aeroharvest.analysis.stability as stability
+    import aeroharvest.analysis.linear.dispatch as stability
 
     def interrupted(cases, settings=None):
         try:

@@ -5,8 +5,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from aeroharvest.analysis.limit_cycle import CycleSettings, limit_cycle
-from aeroharvest.analysis.stability import linear_flutter
+from aeroharvest.analysis.cycles.limit_cycle import CycleSettings, limit_cycle
+from aeroharvest.analysis.linear.dispatch import linear_flutter
 from aeroharvest.integrators import IntegratorSettings
 
 from .conftest import without_harvester

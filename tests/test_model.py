@@ -17,7 +17,7 @@ from aeroharvest import (
     UnsteadyAerodynamics,
     eigenvalues,
 )
-from aeroharvest.analysis.stability import divergence_speed
+from aeroharvest.analysis.linear.dispatch import divergence_speed
 
 from .reference import REFERENCE
 
@@ -158,8 +158,8 @@ def test_stacked_harvester_loads_are_the_per_harvester_loads_bit_for_bit():
 def test_pencil_determinant_is_det_m_times_the_characteristic_polynomial(fixture, lam, request):
     # det B(s, U) = det(M) det(sI - A(U)), through the Hurwitz kernel's coefficients and, for the
     # Hurwitz determinant, Orlando's formula (-1)^(n(n-1)/2) a_n^(n-1) prod_{i<j} (l_i + l_j).
-    from aeroharvest.analysis import hurwitz
-    from aeroharvest.analysis.stability import _eigenvalues_of_stack
+    from aeroharvest.analysis.linear import hurwitz
+    from aeroharvest.analysis.linear.eigenvalues import eigenvalues_of_stack
     from aeroharvest.model.impedance_stack import ImpedanceStack
 
     case = request.getfixturevalue(fixture)
@@ -170,7 +170,7 @@ def test_pencil_determinant_is_det_m_times_the_characteristic_polynomial(fixture
     pencil, leading = ImpedanceStack.from_cases([case]).pencil_coefficients()
     speeds = np.geomspace(1e-3, 200.0, 120)
     delta = hurwitz.hurwitz_determinants(pencil, leading, speeds)[0]
-    values = _eigenvalues_of_stack(AeroelasticSystem(case).state_matrices(speeds))
+    values = eigenvalues_of_stack(AeroelasticSystem(case).state_matrices(speeds))
     n = values.shape[1]
     i, j = np.triu_indices(n, 1)
     orlando = (

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from aeroharvest.analysis.peaks import (
+from aeroharvest.analysis.time.peaks import (
     hermite_quadrature_points,
     peaks,
     periods,

@@ -5,7 +5,7 @@ import numpy as np
 from scipy.integrate import quad
 
 from aeroharvest import Case, QuasiSteadyAerodynamics, Structure
-from aeroharvest.analysis.power import exact_window, mean_powers
+from aeroharvest.analysis.time.power import exact_window, mean_powers
 
 MU, BETA, R_ALPHA, GAMMA, ZETA_H, ZETA_ALPHA = 20.0, 2.0, 0.5, 0.7, 0.06, 0.01
 CASE = Case(

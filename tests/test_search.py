@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from aeroharvest.analysis.search import SearchSettings, nonlinear_flutter_search
+from aeroharvest.analysis.time.search import SearchSettings, nonlinear_flutter_search
 
 from .independent.results import stored_preset_flutter
 
@@ -81,7 +81,7 @@ def test_reported_speed_has_the_defining_property(seed_qs):
 
 
 def test_lock_step_search_equals_one_case_at_a_time(seed_qs):
-    from aeroharvest.analysis.search import nonlinear_flutter_search_batch
+    from aeroharvest.analysis.time.search import nonlinear_flutter_search_batch
 
     linear = dataclasses.replace(
         seed_qs, structure=dataclasses.replace(seed_qs.structure, delta=0.0)
@@ -110,7 +110,7 @@ def test_lock_step_search_equals_one_case_at_a_time(seed_qs):
 @pytest.mark.parametrize("method", ["rkf45", "dop853"])
 def test_search_with_an_adaptive_integrator_and_an_absolute_tolerance(seed_qs, method):
     from aeroharvest import IntegratorSettings
-    from aeroharvest.analysis.search import nonlinear_flutter_search_batch
+    from aeroharvest.analysis.time.search import nonlinear_flutter_search_batch
 
     integrator = IntegratorSettings(method=method, rtol=1e-10, atol=1e-12)
     settings = SearchSettings(
@@ -138,7 +138,7 @@ def _runs(settings):
 
 def test_a_search_whose_every_run_fails_says_so_with_a_status_of_its_own(seed_qs):
     from aeroharvest import status, with_overrides
-    from aeroharvest.analysis.search import nonlinear_flutter_search_batch
+    from aeroharvest.analysis.time.search import nonlinear_flutter_search_batch
 
     case = with_overrides(seed_qs, SOFTENING)
     settings = SearchSettings(t_end=300.0, start_speed=2.3)
@@ -179,14 +179,14 @@ def test_a_search_whose_runs_partly_fail_counts_them(seed_qs):
 
 
 def test_a_run_failed_for_a_numerical_reason_does_not_count_as_growth():
-    from aeroharvest.analysis.search import Evaluation
+    from aeroharvest.analysis.time.search import Evaluation
 
     assert Evaluation.failed(2.0, "out-of-bounds").difference == np.inf
     for status in ("non-finite", "step-too-small", "max-steps", "fewer than two peaks"):
         assert np.isnan(Evaluation.failed(2.0, status).difference)
     # the logic alone: a bisection on the sign of D that meets such a run stops and the scan
     # goes on (it used to take the run for growth and bisect towards it)
-    from aeroharvest.analysis.search import search_steps
+    from aeroharvest.analysis.time.search import search_steps
 
     steps = search_steps(SearchSettings(start_speed=1.0, max_speed=2.0, speed_step=0.25))
     assert next(steps) == 1.0
@@ -196,7 +196,7 @@ def test_a_run_failed_for_a_numerical_reason_does_not_count_as_growth():
 
 
 def test_runs_with_fewer_than_two_peaks_are_counted_and_alone_are_a_failure(seed_qs):
-    from aeroharvest.analysis.search import nonlinear_flutter_search_batch
+    from aeroharvest.analysis.time.search import nonlinear_flutter_search_batch
 
     # the plunge period is about 10: in t_end = 12 a run has one peak
     settings = SearchSettings(t_end=12.0, start_speed=1.0, max_speed=2.0, speed_step=0.25)

@@ -88,8 +88,8 @@ def statuses_in_source() -> dict[str, str]:
                 literals = _strings_for_status(node.value, 1)
             for literal in literals:
                 found.setdefault(literal, where)
-    from aeroharvest.analysis.limit_cycle import STATUSES as CYCLE_STATUSES
-    from aeroharvest.analysis.simulate import STATUS_NAMES
+    from aeroharvest.analysis.cycles.limit_cycle import STATUSES as CYCLE_STATUSES
+    from aeroharvest.analysis.time.simulate import STATUS_NAMES
 
     for name in list(STATUS_NAMES.values()) + list(CYCLE_STATUSES):
         found.setdefault(name, "status tables")

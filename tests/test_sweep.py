@@ -12,7 +12,7 @@ import xarray as xr
 
 import aeroharvest.sweeps as sweep_module
 from aeroharvest import ParameterError, flutter, with_overrides
-from aeroharvest.analysis.limit_cycle import limit_cycle
+from aeroharvest.analysis.cycles.limit_cycle import limit_cycle
 from aeroharvest.sweeps import parse_range, sweep
 
 KAPPAS = [2e-6, 5e-6, 8e-6]
@@ -250,7 +250,7 @@ def test_response_sweep_uses_the_batch_kernel_and_matches_single_runs(seed_qs):
 
 
 def test_search_sweep_runs_in_lock_step_and_equals_single_searches(seed_qs):
-    from aeroharvest.analysis.search import SearchSettings, nonlinear_flutter_search
+    from aeroharvest.analysis.time.search import SearchSettings, nonlinear_flutter_search
 
     vary = {"harvester.kappa": [3e-6, 7e-6], "harvester.lam": [0.48e9, 1.5e9]}
     data = sweep(seed_qs, vary, "search", settings={"t_end": 300.0}, progress=False)
@@ -281,19 +281,19 @@ def test_a_failing_point_of_a_response_sweep_is_recorded(seed_qs):
 FALLBACKS = [
     (
         "flutter",
-        "aeroharvest.analysis.stability.linear_flutter_batch",
+        "aeroharvest.analysis.linear.dispatch.linear_flutter_batch",
         {},
         {"harvester.kappa": KAPPAS},
     ),
     (
         "search",
-        "aeroharvest.analysis.search.nonlinear_flutter_search_batch",
+        "aeroharvest.analysis.time.search.nonlinear_flutter_search_batch",
         {"t_end": 100.0},
         {"harvester.kappa": [3e-6, 7e-6]},
     ),
     (
         "response",
-        "aeroharvest.analysis.response.response_batch",
+        "aeroharvest.analysis.time.response.response_batch",
         {"t_end": 20.0, "window": 10.0},
         {"harvester.kappa": [3e-6, 7e-6], "speed": [1.8, 2.1]},
     ),
@@ -333,7 +333,7 @@ def test_a_failing_batch_is_computed_one_point_at_a_time_and_the_log_says_why(
 
 
 def test_a_point_that_fails_alone_too_is_recorded_with_the_reason(seed_qs, monkeypatch):
-    import aeroharvest.analysis.response as response
+    import aeroharvest.analysis.time.response as response
 
     def broken(cases, *args, **kwargs):
         raise RuntimeError("the batch kernel broke")
@@ -355,7 +355,7 @@ def test_response_batch_builds_each_case_signature_once(monkeypatch):
 
     from aeroharvest import ResponseSettings, presets, response_batch
     from aeroharvest.analysis import grouping
-    from aeroharvest.analysis import response as response_module
+    from aeroharvest.analysis.time import response as response_module
 
     calls = []
     original = grouping.kernel_key

@@ -15,31 +15,43 @@ Public API::
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Concatenate, ParamSpec, TypeVar
+
 from aeroharvest._version import __version__ as __version__
-from aeroharvest.analysis.boundary import HopfBoundary, hopf_boundary
-from aeroharvest.analysis.continuation import ContinuationSettings, CycleBranch, continue_cycles
-from aeroharvest.analysis.hopf import HopfPoint, hopf
-from aeroharvest.analysis.limit_cycle import CycleSettings, LimitCycle, limit_cycle
-from aeroharvest.analysis.march import Hysteresis, MarchSettings, march
-from aeroharvest.analysis.response import ResponseSettings, response_batch
-from aeroharvest.analysis.search import (
+from aeroharvest.analysis.bifurcation import boundary as _boundary
+from aeroharvest.analysis.bifurcation import continuation as _continuation
+from aeroharvest.analysis.bifurcation import hopf as _hopf
+from aeroharvest.analysis.bifurcation.boundary import HopfBoundary
+from aeroharvest.analysis.bifurcation.branch import ContinuationSettings, CycleBranch
+from aeroharvest.analysis.bifurcation.hopf import HopfPoint
+from aeroharvest.analysis.cycles import limit_cycle as _limit_cycle
+from aeroharvest.analysis.cycles.limit_cycle import CycleSettings, LimitCycle
+from aeroharvest.analysis.linear import dispatch as _linear
+from aeroharvest.analysis.linear import eigenvalues as _eigenvalues
+from aeroharvest.analysis.linear.common import FlutterSettings, LinearFlutter
+from aeroharvest.analysis.linear.eigenvalues import EigenvalueSweep
+from aeroharvest.analysis.time import march as _march
+from aeroharvest.analysis.time import search as _search
+from aeroharvest.analysis.time import simulate as _simulate
+from aeroharvest.analysis.time.march import Hysteresis, MarchSettings
+from aeroharvest.analysis.time.response import ResponseSettings, response_batch
+from aeroharvest.analysis.time.search import (
     NonlinearFlutter,
     SearchSettings,
-    nonlinear_flutter_search,
     nonlinear_flutter_search_batch,
 )
-from aeroharvest.analysis.simulate import TimeHistory
-from aeroharvest.analysis.simulate import simulate as _simulate
-from aeroharvest.analysis.stability import (
-    EigenvalueSweep,
-    FlutterSettings,
-    LinearFlutter,
-    eigenvalue_sweep,
-    eigenvalues,
-    linear_flutter,
-    linear_flutter_batch,
+from aeroharvest.analysis.time.simulate import TimeHistory
+from aeroharvest.casefile import (
+    as_case,
+    case_from_table,
+    case_to_table,
+    load_case,
+    to_toml,
+    with_overrides,
 )
-from aeroharvest.casefile import case_from_table, case_to_table, load_case, to_toml, with_overrides
 from aeroharvest.integrators import IntegratorSettings
 from aeroharvest.model import (
     AeroelasticSystem,
@@ -60,16 +72,57 @@ from aeroharvest.presets import PRESETS
 from aeroharvest.sweeps import sweep
 from aeroharvest.validation import ParameterError
 
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
+#: What the functions of this namespace take as a case: a case, a case file or a preset name.
+CaseLike = Case | str | Path
 
-def _as_case(case: Case | str) -> Case:
-    return case if isinstance(case, Case) else load_case(case)
+
+def _resolving(
+    analysis: Callable[Concatenate[Case, _P], _R],
+) -> Callable[Concatenate[CaseLike, _P], _R]:
+    """``analysis`` with its case given as a :class:`Case`, a case file or a preset name.
+
+    The analyses themselves take cases (they know nothing of files); this namespace is where a
+    name becomes a case, once, before the analysis runs.
+    """
+
+    @functools.wraps(analysis)
+    def resolved(case: CaseLike, /, *args: _P.args, **kwargs: _P.kwargs) -> _R:
+        return analysis(as_case(case), *args, **kwargs)
+
+    return resolved
 
 
-def flutter(case: Case | str, settings: FlutterSettings | None = None) -> LinearFlutter:
+def _resolving_each(
+    analysis: Callable[Concatenate[Sequence[Case], _P], _R],
+) -> Callable[Concatenate[Sequence[CaseLike], _P], _R]:
+    """:func:`_resolving` for an analysis of many cases."""
+
+    @functools.wraps(analysis)
+    def resolved(cases: Sequence[CaseLike], /, *args: _P.args, **kwargs: _P.kwargs) -> _R:
+        return analysis([as_case(case) for case in cases], *args, **kwargs)
+
+    return resolved
+
+
+eigenvalues = _resolving(_eigenvalues.eigenvalues)
+eigenvalue_sweep = _resolving(_linear.eigenvalue_sweep)
+linear_flutter = _resolving(_linear.linear_flutter)
+linear_flutter_batch = _resolving_each(_linear.linear_flutter_batch)
+limit_cycle = _resolving(_limit_cycle.limit_cycle)
+nonlinear_flutter_search = _resolving(_search.nonlinear_flutter_search)
+march = _resolving(_march.march)
+hopf = _resolving(_hopf.hopf)
+continue_cycles = _resolving(_continuation.continue_cycles)
+hopf_boundary = _resolving(_boundary.hopf_boundary)
+
+
+def flutter(case: CaseLike, settings: FlutterSettings | None = None) -> LinearFlutter:
     """Linear flutter speed and frequency of a case, a case file or a preset.
 
     ``case`` is a :class:`Case`, a case file or a preset name. See
-    :func:`aeroharvest.analysis.stability.linear_flutter`.
+    :func:`aeroharvest.analysis.linear.dispatch.linear_flutter`.
 
     The same as :func:`linear_flutter`, which it calls; ``case`` may also be a name.
 
@@ -102,13 +155,13 @@ def flutter(case: Case | str, settings: FlutterSettings | None = None) -> Linear
     >>> round(result.speed, 5), round(result.frequency, 5)
     (2.01674, 0.62036)
     """
-    return linear_flutter(_as_case(case), settings)
+    return _linear.linear_flutter(as_case(case), settings)
 
 
-def simulate(case: Case | str, **options) -> TimeHistory:
+def simulate(case: CaseLike, **options) -> TimeHistory:
     """Time history of a case, a case file or a preset at one speed.
 
-    The same as :func:`aeroharvest.analysis.simulate.simulate`, which documents every option.
+    The same as :func:`aeroharvest.analysis.time.simulate.simulate`, which documents every option.
 
     Parameters
     ----------
@@ -140,7 +193,7 @@ def simulate(case: Case | str, **options) -> TimeHistory:
     >>> run.status, run.method, float(run.t[-1])
     ('completed', 'rkf45', 100.0)
     """
-    return _simulate(_as_case(case), **options)
+    return _simulate.simulate(as_case(case), **options)
 
 
 __all__ = [

@@ -31,13 +31,13 @@ from pathlib import Path
 
 import numpy as np
 
-from aeroharvest.analysis.continuation import continue_cycles
-from aeroharvest.analysis.limit_cycle import limit_cycle
-from aeroharvest.analysis.peaks import peaks
-from aeroharvest.analysis.power import exact_window, mean_powers
-from aeroharvest.analysis.search import SearchSettings, nonlinear_flutter_search
-from aeroharvest.analysis.simulate import simulate
-from aeroharvest.analysis.stability import linear_flutter
+from aeroharvest.analysis.bifurcation.continuation import continue_cycles
+from aeroharvest.analysis.cycles.limit_cycle import limit_cycle
+from aeroharvest.analysis.linear.dispatch import linear_flutter
+from aeroharvest.analysis.time.peaks import peaks
+from aeroharvest.analysis.time.power import exact_window, mean_powers
+from aeroharvest.analysis.time.search import SearchSettings, nonlinear_flutter_search
+from aeroharvest.analysis.time.simulate import simulate
 from aeroharvest.casefile import case_from_table, case_to_table
 from aeroharvest.model import Case, Harvester, QuasiSteadyAerodynamics, Structure
 from aeroharvest.presets import seed_quasi_steady, seed_unsteady
@@ -197,7 +197,7 @@ def job_alternative(table: dict) -> dict:
 
 def job_criterion(table: dict, speed: float, search: SearchSettings) -> dict:
     """Eq. (5)'s ingredients at one speed: the last peak and the difference of the last two."""
-    from aeroharvest.analysis.search import peak_objective
+    from aeroharvest.analysis.time.search import peak_objective
 
     case = case_from_table(table, table["name"])
     e = peak_objective(case, speed, search)

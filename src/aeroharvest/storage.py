@@ -67,7 +67,7 @@ def write_json(data, path: str | Path) -> Path:
 
 
 def write_time_history(history, path: str | Path) -> Path:
-    """Write a :class:`~aeroharvest.analysis.simulate.TimeHistory` to ``.nc`` or ``.csv``."""
+    """Write a :class:`~aeroharvest.analysis.time.simulate.TimeHistory` to ``.nc`` or ``.csv``."""
     path = Path(path)
     if path.suffix == ".nc":
         return write_dataset(history.to_xarray(), path)

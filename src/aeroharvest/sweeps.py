@@ -78,10 +78,10 @@ def _quantity_variables(case: Case, quantity: str) -> list[str]:
 
 
 def _settings_class(quantity: str) -> type:
-    from aeroharvest.analysis.limit_cycle import CycleSettings
-    from aeroharvest.analysis.response import ResponseSettings
-    from aeroharvest.analysis.search import SearchSettings
-    from aeroharvest.analysis.stability import FlutterSettings
+    from aeroharvest.analysis.cycles.limit_cycle import CycleSettings
+    from aeroharvest.analysis.linear.common import FlutterSettings
+    from aeroharvest.analysis.time.response import ResponseSettings
+    from aeroharvest.analysis.time.search import SearchSettings
 
     check_choice("quantity", quantity, QUANTITIES)
     return {
@@ -130,9 +130,9 @@ def _settings_object(quantity: str, settings: Mapping | None):
 
 def evaluate_point(case: Case, quantity: str, settings, speed: float | None) -> dict:
     """One point of a sweep as a flat dictionary of scalars plus ``status`` and ``message``."""
-    from aeroharvest.analysis.limit_cycle import limit_cycle
-    from aeroharvest.analysis.search import nonlinear_flutter_search
-    from aeroharvest.analysis.stability import linear_flutter
+    from aeroharvest.analysis.cycles.limit_cycle import limit_cycle
+    from aeroharvest.analysis.linear.dispatch import linear_flutter
+    from aeroharvest.analysis.time.search import nonlinear_flutter_search
 
     if quantity == "flutter":
         return _flutter_row(linear_flutter(case, settings))
@@ -227,7 +227,7 @@ def run_batch(plan: SweepPlan, indices: list[int]) -> list[tuple[int, dict]]:
     Linear flutter points go through the vectorised :func:`linear_flutter_batch` together.
     Module level so that worker processes (local or Dask) can import it.
     """
-    from aeroharvest.analysis.stability import linear_flutter_batch
+    from aeroharvest.analysis.linear.dispatch import linear_flutter_batch
     from aeroharvest.casefile import case_from_table
 
     base = case_from_table(plan.case_table, plan.case_table.get("name", "case"))
@@ -243,7 +243,7 @@ def run_batch(plan: SweepPlan, indices: list[int]) -> list[tuple[int, dict]]:
             _reraise_interruption(exc)
             rows[flat] = {"status": "error", "message": f"{type(exc).__name__}: {exc}"}
     if plan.quantity == "response" and cases:
-        from aeroharvest.analysis.response import response_batch
+        from aeroharvest.analysis.time.response import response_batch
 
         speeds = {f: plan.point(f)["speed"] for f in cases}
         try:
@@ -264,7 +264,7 @@ def run_batch(plan: SweepPlan, indices: list[int]) -> list[tuple[int, dict]]:
             rows[flat] = row
         cases = {}
     if plan.quantity == "search" and cases and settings.integrator.method == "rk4":
-        from aeroharvest.analysis.search import nonlinear_flutter_search_batch
+        from aeroharvest.analysis.time.search import nonlinear_flutter_search_batch
 
         try:
             for flat, r in zip(

@@ -11,6 +11,18 @@ class ParameterError(ValueError):
 
     A :class:`ValueError`. Its message names the key, the value and what is allowed.
 
+    Parameters
+    ----------
+    message : str
+        What is wrong and what is allowed, in words.
+    field : str or None, optional
+        The field (``harvester.lam``, ``flutter.max_speed``, ``speed``), as the library names it;
+        the command line turns it into the flag the user typed.
+    value : object, optional
+        The value refused.
+    allowed : object, optional
+        What is allowed (a range in words, or the choices).
+
     Examples
     --------
     >>> import aeroharvest as ah
@@ -18,22 +30,44 @@ class ParameterError(ValueError):
     ...     ah.Harvester(kappa=5e-6, lam=-1.0, eta=3.66e-9)
     ... except ah.ParameterError as error:
     ...     print(error)
+    ...     print(error.field, error.value, error.allowed)
     harvester.lam = -1.0 is out of range: allowed is > 0
+    harvester.lam -1.0 > 0
     """
+
+    def __init__(
+        self, message: str, *, field: str | None = None, value: object = None, allowed=None
+    ) -> None:
+        super().__init__(message)
+        self.field = field
+        self.value = value
+        self.allowed = allowed
+
+    def __reduce__(self):
+        # the attributes go with the error to another process (a sweep's worker)
+        return (type(self), self.args, self.__dict__)
 
 
 def check_real(field: str, value: object) -> float:
     """Return ``value`` as a finite float, or raise naming ``field``."""
     if isinstance(value, bool) or not isinstance(value, Real):
         raise ParameterError(
-            f"{field} = {value!r} has type {type(value).__name__}: a real number is required"
+            f"{field} = {value!r} has type {type(value).__name__}: a real number is required",
+            field=field,
+            value=value,
+            allowed="a real number",
         )
     try:
         number = float(value)
     except OverflowError:  # an integer beyond the range of floats
         number = math.inf
     if not math.isfinite(number):
-        raise ParameterError(f"{field} = {value!r} is not finite: a finite real number is required")
+        raise ParameterError(
+            f"{field} = {value!r} is not finite: a finite real number is required",
+            field=field,
+            value=value,
+            allowed="a finite real number",
+        )
     return number
 
 
@@ -69,14 +103,21 @@ def check_range(
     if not ok:
         allowed = " and ".join(bounds)
         extra = f" ({meaning})" if meaning else ""
-        raise ParameterError(f"{field} = {value!r} is out of range: allowed is {allowed}{extra}")
+        raise ParameterError(
+            f"{field} = {value!r} is out of range: allowed is {allowed}{extra}",
+            field=field,
+            value=value,
+            allowed=allowed,
+        )
     return number
 
 
 def check_bool(field: str, value: object) -> bool:
     """Return ``value`` if it is True or False, or raise naming ``field``."""
     if not isinstance(value, bool):
-        raise ParameterError(f"{field} = {value!r}: true or false")
+        raise ParameterError(
+            f"{field} = {value!r}: true or false", field=field, value=value, allowed=(True, False)
+        )
     return value
 
 
@@ -84,5 +125,10 @@ def check_choice(field: str, value: object, choices: tuple[str, ...]) -> str:
     """Return ``value`` if it is one of ``choices``, or raise listing them."""
     if not isinstance(value, str) or value not in choices:
         listed = ", ".join(repr(c) for c in choices)
-        raise ParameterError(f"{field} = {value!r} is not allowed: choose one of {listed}")
+        raise ParameterError(
+            f"{field} = {value!r} is not allowed: choose one of {listed}",
+            field=field,
+            value=value,
+            allowed=tuple(choices),
+        )
     return value

@@ -16,7 +16,7 @@ case's scaling) and ``P_e = <v^2> / lambda``.
 
 Optionally the peaks (local maxima) of one state are tracked over the whole run, again without a
 history: each step's interval ``[t_j, t_{j+1}]`` is searched exactly as
-:func:`aeroharvest.analysis.peaks.peaks` searches it (the slope ``f(y)_signal`` falls from > 0 to
+:func:`aeroharvest.analysis.time.peaks.peaks` searches it (the slope ``f(y)_signal`` falls from > 0 to
 <= 0; time and value from the cubic Hermite interpolant), and the number of peaks and the last two
 of them are kept. That is what comparing successive peak amplitudes (the nonlinear flutter search)
 needs.
@@ -59,7 +59,7 @@ class BatchResult:
     ``steps`` the steps completed.
 
     With a ``signal`` state (``integrate_batch(..., signal=i)``), its peaks over the whole run (up
-    to where a run stopped), as :func:`aeroharvest.analysis.peaks.peaks` finds them on the full
+    to where a run stopped), as :func:`aeroharvest.analysis.time.peaks.peaks` finds them on the full
     history: ``peak_count`` how many, ``last_peak`` / ``last_peak_time`` the value and time of the
     last and ``previous_peak`` / ``previous_peak_time`` of the one before (nan where there are
     fewer). Without a signal these are None.
@@ -277,7 +277,7 @@ def integrate_batch(
         State index (``0 <= signal < n``) whose peaks (local maxima) are tracked over the whole
         run, or None for none. Every step interval ``[t_j, t_j + dt]`` where the slope
         ``f(y)_signal`` falls from > 0 to <= 0 holds a peak, with time and value from the cubic
-        Hermite interpolant there, exactly as :func:`aeroharvest.analysis.peaks.peaks` finds them
+        Hermite interpolant there, exactly as :func:`aeroharvest.analysis.time.peaks.peaks` finds them
         on the full history ``(t, y[:, signal], f(y)[:, signal])``. A run that stops early keeps
         the peaks found up to (and in) the step where it stopped.
     fma

@@ -3,7 +3,7 @@
 The batch kernels (:func:`aeroharvest.integrators.codegen.batch_source`) advance blocks of
 trajectories held as structure-of-arrays ``Y[state, lane]``; these helpers work on such blocks and
 know nothing of the vector field. Each reproduces, per lane, what the single-trajectory kernels and
-:func:`aeroharvest.analysis.peaks.peaks` do, so that a batch gives the same bits.
+:func:`aeroharvest.analysis.time.peaks.peaks` do, so that a batch gives the same bits.
 """
 
 from __future__ import annotations
@@ -102,8 +102,8 @@ def screen_block(y, f, bound, limit, status, steps, final, offset, step):
 def hermite_peak(t0, t1, x0, x1, m0, m1):
     """Time and value of the maximum of the cubic Hermite interpolant on ``[t0, t1]``.
 
-    The scalar form of :func:`aeroharvest.analysis.peaks._stationary_points` (``maxima=True``) and
-    :func:`~aeroharvest.analysis.peaks.hermite`, expression for expression, so that the results are
+    The scalar form of :func:`aeroharvest.analysis.time.peaks._stationary_points` (``maxima=True``) and
+    :func:`~aeroharvest.analysis.time.peaks.hermite`, expression for expression, so that the results are
     the same bits.
     """
     h = t1 - t0

@@ -334,6 +334,37 @@ class DimensionalSection:
         return speed * self.omega_h * self.b
 
 
+def check_case(case: object, field: str = "case") -> Case:
+    """``case`` itself, if it is a :class:`Case`; the analyses take cases, not names.
+
+    Parameters
+    ----------
+    case : object
+        What was given as a case.
+    field : str, optional
+        Its name, in the message.
+
+    Returns
+    -------
+    Case
+        The case.
+
+    Raises
+    ------
+    ParameterError
+        If ``case`` is not a :class:`Case` (a name or a file is loaded by
+        :func:`aeroharvest.load_case`, and by the functions of the ``aeroharvest`` namespace).
+    """
+    if not isinstance(case, Case):
+        raise ParameterError(
+            f"{field} = {case!r} must be a Case: load a case file or a preset with "
+            "aeroharvest.load_case (the functions of the aeroharvest namespace take names too)",
+            field=field,
+            value=case,
+        )
+    return case
+
+
 def distinct(items: Sequence[Hashable]) -> tuple[list, list[int]]:
     """The distinct ``items`` (by equality) and each item's position among them.
 

@@ -26,12 +26,13 @@ import numpy as np
 
 from aeroharvest import _display
 from aeroharvest.analysis.grouping import grouped, kernel_key
-from aeroharvest.analysis.peaks import peaks
-from aeroharvest.analysis.simulate import simulate
-from aeroharvest.analysis.stability import linear_flutter
+from aeroharvest.analysis.linear.dispatch import linear_flutter
+from aeroharvest.analysis.time.peaks import peaks
+from aeroharvest.analysis.time.simulate import simulate
 from aeroharvest.integrators import IntegratorSettings
 from aeroharvest.integrators.driver import steps_for
 from aeroharvest.model import Case
+from aeroharvest.model.case import check_case
 from aeroharvest.status import OUT_OF_BOUNDS
 from aeroharvest.validation import ParameterError, check_range
 
@@ -294,9 +295,7 @@ def nonlinear_flutter_search(
     >>> found.status, round(found.speed, 2), len(found.evaluations) > 1
     ('found', 2.04, True)
     """
-    from aeroharvest.casefile import as_case
-
-    case = as_case(case)
+    case = check_case(case)
     settings = settings or SearchSettings()
     if settings.signal not in case.state_labels:
         raise ParameterError(
@@ -459,7 +458,7 @@ def _evaluate_many(
 
 
 def _evaluate_batch(pairs: list[tuple[Case, float]], settings: SearchSettings) -> list[Evaluation]:
-    from aeroharvest.analysis.simulate import STATUS_NAMES, state_bounds
+    from aeroharvest.analysis.time.simulate import STATUS_NAMES, state_bounds
     from aeroharvest.integrators.batch import integrate_batch
     from aeroharvest.model import AeroelasticSystem
 
@@ -528,7 +527,7 @@ def nonlinear_flutter_search_batch(
     >>> [r.status for r in ah.nonlinear_flutter_search_batch([case, bare], settings)]
     ['found', 'found']
     """
-    from aeroharvest.analysis.stability import linear_flutter_batch
+    from aeroharvest.analysis.linear.dispatch import linear_flutter_batch
 
     settings = settings or SearchSettings()
     cases = list(cases)

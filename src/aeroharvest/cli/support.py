@@ -1,5 +1,5 @@
 """What the command line does around every command: one-line errors naming the flag the user typed,
-exit codes by status class, signals, output checks. The commands themselves are in :mod:`cli`.
+exit codes by status class, signals, output checks. The commands themselves are in the modules of :mod:`aeroharvest.cli`.
 """
 
 from __future__ import annotations

@@ -1,83 +1,44 @@
-"""The command line of the nonlinear dynamics: ``hopf``, ``branch``, ``boundary``, ``march``.
-
-Registered on :data:`aeroharvest.cli.main`; the shared options and the error handling are that
-module's.
-"""
+"""Commands of the bifurcation analyses: ``hopf``, ``branch`` and ``boundary``."""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import click
 
-from aeroharvest.cli import _echo_json, case_options, main, resolve_case, user_errors
+from aeroharvest.cli.app import (
+    case_options,
+    comma_values,
+    echo_json,
+    low_high,
+    parameter_options,
+    resolve_case,
+)
+from aeroharvest.cli.support import (
+    exit_with_status,
+    user_errors,
+)
 from aeroharvest.validation import ParameterError
 
 
-def _values(text: str | None) -> list[float]:
-    if not text:
-        return []
-    try:
-        return [float(v) for v in text.split(",")]
-    except ValueError:
-        raise ParameterError(f"{text!r}: give comma-separated numbers, e.g. 2.1,2.2") from None
-
-
-def _range(text: str, option: str) -> tuple[float, float]:
-    try:
-        low, high = (float(v) for v in text.split(":"))
-    except ValueError:
-        raise ParameterError(f"{option} {text!r}: write LOW:HIGH, e.g. 2e-6:8e-6") from None
-    if not high > low:
-        raise ParameterError(f"{option} {text!r}: LOW < HIGH is needed")
-    return low, high
-
-
-def _exit(status: str) -> None:
-    """Exit with the code of ``status``'s class (:mod:`aeroharvest.status`)."""
-    from aeroharvest.status import exit_code
-
-    code = exit_code(status)
-    if code:
-        sys.exit(code)
-
-
-def _parameter_options(command):
-    command = click.option(
-        "--speed",
-        type=float,
-        default=None,
-        help="Fixed speed U/(omega_h b) when --param is a case key.",
-    )(command)
-    return click.option(
-        "--param",
-        "parameter",
-        default="speed",
-        show_default=True,
-        metavar="KEY",
-        help="The parameter: speed, or a numeric case key (harvester.kappa, stiffness.pitch.cubic).",
-    )(command)
-
-
-@main.command()
+@click.command()
 @case_options
-@_parameter_options
+@parameter_options
 @click.option("--range", "search_range", default=None, metavar="LOW:HIGH", help="Search range.")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
 @user_errors
 def hopf(case, assignments, no_harvester, parameter, speed, search_range, as_json) -> None:
     """Hopf point, first Lyapunov coefficient l1 and criticality (super- or subcritical)."""
-    from aeroharvest.analysis.hopf import hopf as find
+    from aeroharvest.analysis.bifurcation.hopf import hopf as find
 
     result = find(
         resolve_case(case, assignments, no_harvester),
         parameter,
         speed=speed,
-        range=None if search_range is None else _range(search_range, "--range"),
+        range=None if search_range is None else low_high(search_range, "--range"),
     )
     if as_json:
-        _echo_json(result.to_dict())
+        echo_json(result.to_dict())
     else:
         name = "speed" if parameter == "speed" else parameter
         if result.value is not None:
@@ -92,12 +53,12 @@ def hopf(case, assignments, no_harvester, parameter, speed, search_range, as_jso
             )
         click.echo(f"criticality:          {result.criticality}")
         click.echo(f"status: {result.status}: {result.message}")
-    _exit(result.status)
+    exit_with_status(result.status)
 
 
-@main.command()
+@click.command()
 @case_options
-@_parameter_options
+@parameter_options
 @click.option(
     "--to", "stop", type=float, required=True, help="Continue until the parameter reaches this."
 )
@@ -143,8 +104,8 @@ def branch(
     """Continue a branch of limit cycles: amplitudes, powers, stability, folds, tori."""
     from tqdm import tqdm
 
-    from aeroharvest.analysis.continuation import continue_cycles
-    from aeroharvest.analysis.limit_cycle import LimitCycle, limit_cycle
+    from aeroharvest.analysis.bifurcation.continuation import continue_cycles
+    from aeroharvest.analysis.cycles.limit_cycle import LimitCycle, limit_cycle
     from aeroharvest.storage import write_dataset
 
     resolved = resolve_case(case, assignments, no_harvester)
@@ -168,16 +129,16 @@ def branch(
             parameter,
             speed=speed,
             stop=stop,
-            at=_values(at),
+            at=comma_values(at),
             max_points=max_points,
-            hopf_range=None if hopf_range is None else _range(hopf_range, "--hopf-range"),
+            hopf_range=None if hopf_range is None else low_high(hopf_range, "--hopf-range"),
             progress=progress,
         )
     if out is not None:
         write_dataset(result.to_xarray(), out)
         click.echo(f"wrote {out}", err=as_json)
     if as_json:
-        _echo_json(result.to_dict())
+        echo_json(result.to_dict())
     else:
         click.echo(f"{'value':>14s} {'period':>12s} {'A_h':>12s} {'P_e':>12s}  stable  |mu|max")
         for p in result.points:
@@ -189,10 +150,10 @@ def branch(
         for b in result.bifurcations:
             click.echo(f"{b.type} at {b.point.value:.10g} (A_h = {b.point.amplitude.get('h'):.6g})")
         click.echo(f"status: {result.status}: {result.message}")
-    _exit(result.status)
+    exit_with_status(result.status)
 
 
-@main.command()
+@click.command()
 @case_options
 @click.option(
     "--param",
@@ -217,7 +178,7 @@ def boundary(case, assignments, no_harvester, second, points, folds, out, as_jso
     import numpy as np
     from tqdm import tqdm
 
-    from aeroharvest.analysis.boundary import hopf_boundary
+    from aeroharvest.analysis.bifurcation.boundary import hopf_boundary
     from aeroharvest.storage import write_dataset
 
     if "=" not in second:
@@ -225,7 +186,7 @@ def boundary(case, assignments, no_harvester, second, points, folds, out, as_jso
             f"--param {second!r}: write KEY=LOW:HIGH, e.g. stiffness.pitch.cubic=-3:3"
         )
     key, text = second.split("=", 1)
-    low, high = _range(text, "--param")
+    low, high = low_high(text, "--param")
     if points < 2:
         raise ParameterError(f"--points {points}: at least 2")
     with tqdm(total=points, desc="boundary", unit="point", disable=None, leave=False) as bar:
@@ -240,7 +201,7 @@ def boundary(case, assignments, no_harvester, second, points, folds, out, as_jso
         write_dataset(result.to_xarray(), out)
         click.echo(f"wrote {out}", err=as_json)
     if as_json:
-        _echo_json(result.to_dict())
+        echo_json(result.to_dict())
         return
     click.echo(f"{key:>16s} {'Hopf speed':>14s} {'l1':>12s}  criticality   fold")
     for p in result.points:
@@ -252,52 +213,4 @@ def boundary(case, assignments, no_harvester, second, points, folds, out, as_jso
         )
     for p in result.bautin:
         click.echo(f"Bautin point at {key} = {p.value:.10g}, Hopf speed {p.hopf.value:.10g}")
-    click.echo(result.message)
-
-
-@main.command()
-@case_options
-@click.option("--speeds", required=True, metavar="LOW:HIGH:N", help="Speeds swept up, then down.")
-@click.option(
-    "--settle", type=float, default=2000.0, show_default=True, help="Time run at each speed."
-)
-@click.option(
-    "--window", type=float, default=200.0, show_default=True, help="Amplitude over the last WINDOW."
-)
-@click.option("--dt", type=float, default=None, help="RK4 step (default 0.02).")
-@click.option(
-    "--out", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Write to FILE.nc."
-)
-@click.option("--json", "as_json", is_flag=True, help="Print the sweep as JSON.")
-@user_errors
-def march(case, assignments, no_harvester, speeds, settle, window, dt, out, as_json) -> None:
-    """Hysteresis by brute force: march up in speed, each run from the last state, then down."""
-    from tqdm import tqdm
-
-    from aeroharvest.analysis.march import MarchSettings
-    from aeroharvest.analysis.march import march as run_march
-    from aeroharvest.integrators import IntegratorSettings
-    from aeroharvest.storage import write_dataset
-    from aeroharvest.sweeps import parse_range
-
-    values = parse_range(speeds)
-    settings = MarchSettings(
-        settle_time=settle, window=window, integrator=IntegratorSettings.from_options(dt=dt)
-    )
-    with tqdm(total=2 * len(values), desc="march", unit="run", disable=None, leave=False) as bar:
-        result = run_march(
-            resolve_case(case, assignments, no_harvester),
-            values,
-            settings,
-            progress=lambda done, total: bar.update(),
-        )
-    if out is not None:
-        write_dataset(result.to_xarray(), out)
-        click.echo(f"wrote {out}", err=as_json)
-    if as_json:
-        _echo_json(result.to_dict())
-        return
-    click.echo(f"{'speed':>12s} {'A_h up':>12s} {'A_h down':>12s}")
-    for u, a, b in zip(result.speeds, result.up, result.down, strict=True):
-        click.echo(f"{u:12.8g} {a:12.6g} {b:12.6g}")
     click.echo(result.message)

@@ -3,11 +3,11 @@ Lyapunov coefficient along it, its generalised Hopf (Bautin) points, and the fol
 
 At each value of the second parameter (``harvester.kappa``, ``stiffness.pitch.cubic``, ...) the
 Hopf point in the first parameter (the speed by default) is found and classified
-(:func:`aeroharvest.analysis.hopf.hopf`). Where ``l1`` changes sign between two values, the
+(:func:`aeroharvest.analysis.bifurcation.hopf.hopf`). Where ``l1`` changes sign between two values, the
 Bautin point is located by Brent's method on ``l1``: there the Hopf point turns from super- to
 subcritical and a fold of cycles is born. With ``folds=True`` the fold of cycles is found on the
 subcritical side by continuing the branch from the Hopf point to its first fold
-(:func:`aeroharvest.analysis.continuation.continue_cycles`).
+(:func:`aeroharvest.analysis.bifurcation.continuation.continue_cycles`).
 """
 
 from __future__ import annotations
@@ -20,8 +20,10 @@ import numpy as np
 from scipy.optimize import brentq
 
 from aeroharvest import _display
-from aeroharvest.analysis.hopf import HopfPoint, hopf
+from aeroharvest.analysis.bifurcation.hopf import HopfPoint, hopf
 from aeroharvest.model import Case
+from aeroharvest.model.case import check_case
+from aeroharvest.model.keys import check_key, with_values
 from aeroharvest.validation import ParameterError
 
 
@@ -159,7 +161,7 @@ class HopfBoundary:
 
 def _fold_of(case: Case, point: HopfPoint, first: str, speed) -> tuple[float | None, float | None]:
     """The first fold of the branch that starts at a subcritical Hopf point."""
-    from aeroharvest.analysis.continuation import continue_cycles
+    from aeroharvest.analysis.bifurcation.continuation import continue_cycles
 
     if point.criticality != "subcritical":
         return None, None
@@ -236,9 +238,8 @@ def hopf_boundary(
     >>> [round(p.hopf.value, 4) for p in boundary.points]
     [1.9811, 2.0167, 2.0847]
     """
-    from aeroharvest.casefile import as_case, with_overrides
-
-    case = as_case(case)
+    case = check_case(case)
+    check_key(parameter, numeric=True, role="parameter")
     values = np.asarray(values, dtype=float)
     if values.ndim != 1 or values.size < 2 or np.any(np.diff(values) <= 0):
         raise ParameterError(f"{parameter} values must be at least two, increasing")
@@ -246,7 +247,7 @@ def hopf_boundary(
         raise ParameterError("the second parameter must differ from the first")
 
     def at(value: float) -> Case:
-        return with_overrides(case, [f"{parameter}={float(value)!r}"])
+        return with_values(case, {parameter: float(value)})
 
     def point_at(value: float) -> HopfPoint:
         return hopf(at(value), first, speed=speed, range=first_range)

@@ -23,19 +23,19 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
-from types import MappingProxyType
 
 import numpy as np
 
 from aeroharvest import _display
-from aeroharvest.analysis.peaks import interpolate_state, peaks, troughs
-from aeroharvest.analysis.power import aerodynamic_power, mean_powers, restoring_powers
-from aeroharvest.analysis.simulate import state_bounds
-from aeroharvest.analysis.stability import eigenvalues
-from aeroharvest.analysis.starts import start_state
+from aeroharvest.analysis.cycles.measures import cycle_measures
+from aeroharvest.analysis.linear.eigenvalues import eigenvalues
+from aeroharvest.analysis.time.peaks import interpolate_state, peaks
+from aeroharvest.analysis.time.simulate import state_bounds
+from aeroharvest.analysis.time.starts import start_state
 from aeroharvest.integrators import IntegratorSettings, integrate
 from aeroharvest.integrators.kernels import MAX_STEPS, STEP_TOO_SMALL, SUCCESS
 from aeroharvest.model import AeroelasticSystem, Case
+from aeroharvest.model.case import check_case
 from aeroharvest.validation import ParameterError, check_range
 
 STATUSES = ("limit-cycle", "decaying", "unbounded", "not-settled", "not-converged")
@@ -414,59 +414,6 @@ def _shoot(
     return _Shot(y0, period, False, norm)
 
 
-@dataclass(frozen=True, kw_only=True, eq=False)
-class CycleMeasures:
-    """What is measured on one closed period ``(t, y, dy)`` of a cycle: the half peak-to-peak
-    ``amplitude`` of every state (from the samples and the Hermite peaks and troughs between
-    them), the means of Eq. (4) ``power``, the mean ``aerodynamic_power`` and its magnitude
-    ``aerodynamic_scale``, each restoring term's mean power, the ``energy_residual`` and the
-    ``return_residual`` ``max |y(T) - y(0)|`` over the amplitudes."""
-
-    amplitude: Mapping[str, float]
-    power: Mapping[str, float]
-    aerodynamic_power: float
-    aerodynamic_scale: float
-    restoring_power: Mapping[str, float]
-    energy_residual: float | None
-    return_residual: float
-
-
-def half_peak_to_peak(
-    labels: tuple[str, ...], t: np.ndarray, y: np.ndarray, dy: np.ndarray
-) -> dict[str, float]:
-    """Half the peak-to-peak of every state over ``(t, y, dy)``: from the samples and the
-    Hermite peaks and troughs between them (the amplitude ``lco`` reports)."""
-    amplitude = {}
-    for i, label in enumerate(labels):
-        highs = np.concatenate([y[:, i], peaks(t, y[:, i], dy[:, i]).values])
-        lows = np.concatenate([y[:, i], troughs(t, y[:, i], dy[:, i]).values])
-        amplitude[label] = float(0.5 * (highs.max() - lows.min()))
-    return amplitude
-
-
-def cycle_measures(
-    case: Case, speed: float, t: np.ndarray, y: np.ndarray, dy: np.ndarray
-) -> CycleMeasures:
-    """The measures of a closed period (see :class:`CycleMeasures`); ``lco`` and the branches of
-    the continuation both report these."""
-    labels = case.state_labels
-    amplitude = half_peak_to_peak(labels, t, y, dy)
-    power = mean_powers(case, t, y, dy)
-    aero_power, aero_scale = aerodynamic_power(case, speed, t, y, dy)
-    restoring = restoring_powers(case, t, y, dy)
-    dissipated = sum(power.values()) + sum(restoring.values())
-    scale = np.array([max(amplitude[label], 1e-300) for label in labels])
-    return CycleMeasures(
-        amplitude=MappingProxyType(amplitude),
-        power=MappingProxyType(power),
-        aerodynamic_power=aero_power,
-        aerodynamic_scale=aero_scale,
-        restoring_power=MappingProxyType(restoring),
-        energy_residual=float((aero_power - dissipated) / aero_scale) if aero_scale else None,
-        return_residual=float(np.max(np.abs(y[-1] - y[0]) / scale)),
-    )
-
-
 def _cycle_result(
     case, speed, settings, problem, y0, period, growth, multipliers, settled_time, how: str, swing
 ) -> LimitCycle:
@@ -576,9 +523,7 @@ def limit_cycle(case: Case, *, speed: float, settings: CycleSettings | None = No
     >>> ah.limit_cycle("seed-quasi-steady", speed=1.5).status
     'decaying'
     """
-    from aeroharvest.casefile import as_case
-
-    case = as_case(case)
+    case = check_case(case)
     settings = settings or CycleSettings()
     speed = check_range("speed", speed, at_least=0.0)
     labels = case.state_labels

@@ -22,7 +22,7 @@ classical approximation of the damping (exact only at ``Re p = 0``); the V-g-f d
 :func:`pk_eigenvalue_sweep` is that.
 
 Divergence. ``C(0) = 1``, so the static stiffness is the quasi-steady one, ``Z0 + U^2 Z2``, and the
-closed form of :func:`aeroharvest.analysis.stability.divergence_speed` applies unchanged.
+closed form of :mod:`aeroharvest.analysis.linear.divergence` applies unchanged.
 """
 
 from __future__ import annotations
@@ -33,24 +33,21 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from aeroharvest.analysis.stability import (
+from aeroharvest.analysis.linear.common import FlutterSettings, LinearFlutter
+from aeroharvest.analysis.linear.divergence import divergence_speeds
+from aeroharvest.analysis.linear.eigenvalues import (
     OSCILLATORY,
     EigenvalueSweep,
-    FlutterSettings,
-    LinearFlutter,
-    _divergence_batch,
-    _eigenvalues_of_stack,
-    linear_flutter_batch,
+    eigenvalues_of_stack,
 )
+from aeroharvest.analysis.linear.state_space import state_space_flutter
 from aeroharvest.model import AeroelasticSystem, Case
-from aeroharvest.model.aerodynamics import (
-    PetersAerodynamics,
-    TheodorsenAerodynamics,
-    UnsteadyAerodynamics,
-)
+from aeroharvest.model.aerodynamics import TheodorsenAerodynamics, UnsteadyAerodynamics
 
 #: Relative change of ``k`` at which the p-k iteration stops.
 PK_TOLERANCE = 1e-14
+
+
 PK_ITERATIONS = 60
 
 
@@ -104,12 +101,12 @@ class _Section:
         return matrix
 
     def _nearest(self, speed: float, reduced_frequency: float, reference: complex) -> complex:
-        values = _eigenvalues_of_stack(self.pk_matrix(speed, reduced_frequency)[None])[0]
+        values = eigenvalues_of_stack(self.pk_matrix(speed, reduced_frequency)[None])[0]
         return complex(values[np.argmin(np.abs(values - reference))])
 
     def still_air_modes(self) -> list[complex]:
         """The two section modes at ``U = 0`` (apparent mass only), upper half-plane."""
-        values = _eigenvalues_of_stack(self.pk_matrix(0.0, 0.0)[None])[0]
+        values = eigenvalues_of_stack(self.pk_matrix(0.0, 0.0)[None])[0]
         upper = values[values.imag >= 0.0]
         upper = upper[np.argsort(-upper.imag)][:2]
         return sorted((complex(v) for v in upper), key=lambda v: (v.imag, v.real))
@@ -196,29 +193,6 @@ def _bisect(section: _Section, low: float, high: float, start: complex) -> tuple
 
     speed = brentq(lambda u: root(u).real, low, high, xtol=1e-300, rtol=1e-15, maxiter=200)
     return float(speed), float(abs(root(speed).imag))
-
-
-class _StaticStiffness:
-    """``Z(0, U)`` of frequency-domain cases, shaped as :func:`_divergence_batch` reads a stack."""
-
-    def __init__(self, cases: list[Case]):
-        self.systems = [AeroelasticSystem(case) for case in cases]
-
-    def __len__(self) -> int:
-        return len(self.systems)
-
-    def static_stiffness(self, speed: np.ndarray) -> np.ndarray:
-        return np.array(
-            [
-                system.impedance(0.0, float(u))[0].real
-                for system, u in zip(self.systems, speed, strict=True)
-            ]
-        )
-
-
-def divergence_speeds(cases: list[Case], settings: FlutterSettings) -> np.ndarray:
-    """First divergence speed of each frequency-domain case (NaN if none), closed form."""
-    return _divergence_batch(_StaticStiffness(list(cases)), settings)
 
 
 def jones_wagner_twin(case: Case) -> Case:
@@ -325,60 +299,20 @@ def theodorsen_flutter_batch(
     Returns
     -------
     list of LinearFlutter
-        As :func:`~aeroharvest.analysis.stability.linear_flutter`, with ``critical_real_part`` the
+        As :func:`~aeroharvest.analysis.linear.dispatch.linear_flutter`, with ``critical_real_part`` the
         p-k growth rate at the reported speed and ``characteristic_residual`` the relative
         ``|det Z(i omega, U)|`` there.
     """
     cases = list(cases)
     plain = dataclasses.replace(settings, compare_theodorsen=False)
     if starts is None:
-        twins = linear_flutter_batch([jones_wagner_twin(case) for case in cases], plain)
+        twins = state_space_flutter([jones_wagner_twin(case) for case in cases], plain)
         starts = [None if r.speed is None else (r.speed, r.frequency) for r in twins]
     divergence = divergence_speeds(cases, settings)
     return [
         _solve(case, settings, start, None if np.isnan(div) else float(div))
         for case, start, div in zip(cases, starts, divergence, strict=True)
     ]
-
-
-def flutter_with_frequency_domain(
-    cases: list[Case], settings: FlutterSettings
-) -> list[LinearFlutter]:
-    """:func:`~aeroharvest.analysis.stability.linear_flutter_batch` for a mix of time- and
-    frequency-domain cases, and the exact-Theodorsen speed beside each Jones-Wagner and Peters
-    speed when ``settings.compare_theodorsen``.
-
-    Time-domain cases go through the vectorised search (without the comparison); the Theodorsen
-    twin of each compared case starts Newton from that case's own flutter point.
-    """
-    cases = list(cases)
-    plain = dataclasses.replace(settings, compare_theodorsen=False)
-    results: list[LinearFlutter | None] = [None] * len(cases)
-    timed = [i for i, case in enumerate(cases) if case.aero.time_domain]
-    framed = [i for i, case in enumerate(cases) if not case.aero.time_domain]
-    if timed:
-        found = linear_flutter_batch([cases[i] for i in timed], plain)
-        for i, result in zip(timed, found, strict=True):
-            results[i] = dataclasses.replace(result, settings=settings)
-    if framed:
-        found = theodorsen_flutter_batch([cases[i] for i in framed], settings)
-        for i, result in zip(framed, found, strict=True):
-            results[i] = result
-    if settings.compare_theodorsen:
-        compared = [
-            i for i in timed if isinstance(cases[i].aero, UnsteadyAerodynamics | PetersAerodynamics)
-        ]
-        if compared:
-            starts = [
-                None if results[i].speed is None else (results[i].speed, results[i].frequency)
-                for i in compared
-            ]
-            exact = theodorsen_flutter_batch(
-                [theodorsen_twin(cases[i]) for i in compared], plain, starts
-            )
-            for i, result in zip(compared, exact, strict=True):
-                results[i] = dataclasses.replace(results[i], exact_theodorsen_speed=result.speed)
-    return results
 
 
 def _path(speeds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -30,16 +30,13 @@ import numpy as np
 from scipy.optimize import brentq
 
 from aeroharvest import _display
-from aeroharvest.analysis.parameters import ParameterAxis
-from aeroharvest.analysis.stability import (
-    FlutterSettings,
-    LinearFlutter,
-    _eigenvalues_of_stack,
-    _oscillatory_growth,
-    linear_flutter,
-)
+from aeroharvest.analysis.bifurcation.families import ParameterAxis
+from aeroharvest.analysis.linear.common import FlutterSettings, LinearFlutter
+from aeroharvest.analysis.linear.dispatch import linear_flutter
+from aeroharvest.analysis.linear.eigenvalues import eigenvalues_of_stack, oscillatory_growth
 from aeroharvest.integrators import VectorField
 from aeroharvest.model import Case
+from aeroharvest.model.case import check_case
 from aeroharvest.validation import ParameterError, check_range
 
 CRITICALITIES = ("supercritical", "subcritical", "degenerate", "not-smooth")
@@ -245,7 +242,7 @@ class HopfPoint:
 
 
 def _critical(matrix: np.ndarray) -> complex:
-    _, critical = _oscillatory_growth(_eigenvalues_of_stack(matrix[None]))
+    _, critical = oscillatory_growth(eigenvalues_of_stack(matrix[None]))
     return complex(critical[0])
 
 
@@ -280,7 +277,7 @@ _UNFOUND = {
 
 
 def hopf(
-    case: Case | str,
+    case: Case,
     parameter: str = "speed",
     *,
     speed: float | None = None,
@@ -330,9 +327,7 @@ def hopf(
     >>> point.criticality, round(point.value, 5), round(point.first_lyapunov_coefficient, 4)
     ('supercritical', 2.01674, -1.2192)
     """
-    from aeroharvest.casefile import as_case
-
-    case = as_case(case)
+    case = check_case(case)
     _check_time_domain(case)
     axis = ParameterAxis(case, parameter, speed)
     if axis.is_speed:

@@ -21,11 +21,12 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from aeroharvest import _display
-from aeroharvest.analysis.peaks import peaks, troughs
-from aeroharvest.analysis.simulate import simulate
-from aeroharvest.analysis.starts import critical_perturbation, start_state
+from aeroharvest.analysis.time.peaks import peaks, troughs
+from aeroharvest.analysis.time.simulate import simulate
+from aeroharvest.analysis.time.starts import critical_perturbation, start_state
 from aeroharvest.integrators import IntegratorSettings
 from aeroharvest.model import AeroelasticSystem, Case
+from aeroharvest.model.case import check_case
 from aeroharvest.validation import ParameterError, check_range
 
 
@@ -184,9 +185,7 @@ def _amplitude(run, index: int, window: float) -> float:
     return float(0.5 * (highs.max() - lows.min()))
 
 
-def march(
-    case: Case | str, speeds, settings: MarchSettings | None = None, progress=None
-) -> Hysteresis:
+def march(case: Case, speeds, settings: MarchSettings | None = None, progress=None) -> Hysteresis:
     """Sweep ``speeds`` up, each run from the last one's final state, then back down.
 
     Parameters
@@ -223,9 +222,7 @@ def march(
     >>> sweep.up_status
     ('completed', 'completed')
     """
-    from aeroharvest.casefile import as_case
-
-    case = as_case(case)
+    case = check_case(case)
     settings = settings or MarchSettings()
     speeds = np.asarray(speeds, dtype=float)
     if speeds.ndim != 1 or speeds.size < 2 or not np.all(np.isfinite(speeds)):

@@ -37,7 +37,7 @@ The polynomial is ``p = det B(s, U) = det(M) det(sI - A(U))``, with ``B`` the bo
 ``Delta_{n-1}`` itself is the product of the first column of the Routh array, ``O(n^2)`` operations,
 with elimination with pivoting where a Routh pivot is not clearly positive. About 0.3 us per case
 and speed on one core of this project's machines, against about 6 us for the eigenvalues of ``A``.
-The scan's caller (:func:`aeroharvest.analysis.stability._scan`) decides what each change of sign
+The scan's caller (:func:`aeroharvest.analysis.linear.state_space._scan`) decides what each change of sign
 means.
 """
 

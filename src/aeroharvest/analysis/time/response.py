@@ -1,7 +1,7 @@
 """The forced-free response of many cases at once: run each from its initial conditions, keep
 only windowed means of Eq. (4) and amplitudes (the batch RK4 kernel, no time history stored).
 
-This is the brute-force counterpart of :mod:`~aeroharvest.analysis.limit_cycle` for large grids
+This is the brute-force counterpart of :mod:`~aeroharvest.analysis.cycles.limit_cycle` for large grids
 (power maps over ``kappa``, ``lambda``, ``U``): the means are over the last ``window`` of the run,
 not over an exact period, so they carry an error of about one part in the number of cycles in the
 window, and a run that has not settled by ``t_end`` is reported as it is.
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from aeroharvest.analysis.grouping import grouped, kernel_keys
-from aeroharvest.analysis.simulate import STATUS_NAMES, state_bounds
+from aeroharvest.analysis.time.simulate import STATUS_NAMES, state_bounds
 from aeroharvest.integrators import FieldStack, VectorField
 from aeroharvest.integrators.batch import integrate_batch
 from aeroharvest.model import AeroelasticSystem, Case

@@ -3,7 +3,7 @@
     P_h = zeta_h h'^2,   P_alpha = zeta_alpha alpha'^2,   P_e = v^2 / lambda      (Eq. (4))
 
 The means are quadratures on the cubic Hermite interpolant of the samples
-(:func:`~aeroharvest.analysis.peaks.hermite_quadrature_points`). Over a whole period of a limit cycle
+(:func:`~aeroharvest.analysis.time.peaks.hermite_quadrature_points`). Over a whole period of a limit cycle
 the mean power of the aerodynamic loads on the section, ``<F . q'>`` with ``F = (-L_h, M_alpha)``,
 equals ``P_h + P_alpha + P_e`` plus the mean power of every nonlinear restoring term
 (:func:`restoring_powers`), which is zero for the conservative springs and freeplay this package
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from aeroharvest.analysis.peaks import hermite_quadrature_points, interpolate_state
+from aeroharvest.analysis.time.peaks import hermite_quadrature_points, interpolate_state
 from aeroharvest.model import AeroelasticSystem, Case
 
 

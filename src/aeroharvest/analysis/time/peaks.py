@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from aeroharvest.analysis.simulate import TimeHistory
+    from aeroharvest.analysis.time.simulate import TimeHistory
     from aeroharvest.integrators import Trajectory
 
 
@@ -171,7 +171,7 @@ def peaks_of(run: Trajectory | TimeHistory, state: int | str) -> Extrema:
     ----------
     run
         An :class:`~aeroharvest.integrators.Trajectory` or a
-        :class:`~aeroharvest.analysis.simulate.TimeHistory`.
+        :class:`~aeroharvest.analysis.time.simulate.TimeHistory`.
     state
         The state's index, or its label (a TimeHistory's ``labels``).
 

@@ -21,11 +21,11 @@ def critical_perturbation(
     case: Case, speed: float, amplitude: float = START_AMPLITUDE
 ) -> np.ndarray:
     """The critical mode at ``speed`` (real part of its eigenvector), ``h`` scaled to ``amplitude``."""
-    from aeroharvest.analysis.stability import _eigenvalues_of_stack, _oscillatory_growth
+    from aeroharvest.analysis.linear.eigenvalues import eigenvalues_of_stack, oscillatory_growth
 
     system = AeroelasticSystem(case)
     matrix = system.state_matrix(speed)
-    _, critical = _oscillatory_growth(_eigenvalues_of_stack(matrix[None]))
+    _, critical = oscillatory_growth(eigenvalues_of_stack(matrix[None]))
     values, vectors = np.linalg.eig(matrix)
     k = int(np.argmin(np.abs(values - critical[0])))
     h = system.index("h")

@@ -1,0 +1,114 @@
+"""Commands about cases and files: ``presets``, ``show``, ``plot``, ``reproduce``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from aeroharvest.cli.app import (
+    case_options,
+    echo_json,
+    resolve_case,
+)
+from aeroharvest.cli.support import (
+    check_out,
+    force_option,
+    user_errors,
+    whole,
+)
+from aeroharvest.validation import ParameterError
+
+
+@click.command()
+def presets() -> None:
+    """List the preset cases."""
+    from aeroharvest.presets import PRESETS
+
+    for name, factory in PRESETS.items():
+        click.echo(f"{name:28s} {(factory.__doc__ or '').splitlines()[0]}")
+
+
+@click.command()
+@case_options
+@click.option("--toml", "as_toml", is_flag=True, help="Print the case as a TOML case file.")
+@user_errors
+def show(case, assignments, no_harvester, as_toml) -> None:
+    """Print a case (after overrides)."""
+    from aeroharvest.casefile import to_toml
+
+    resolved = resolve_case(case, assignments, no_harvester)
+    if as_toml:
+        click.echo(to_toml(resolved), nl=False)
+    else:
+        echo_json(resolved.to_dict())
+
+
+@click.command()
+@click.argument("file", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Image file (default: FILE with .png).",
+)
+@click.option(
+    "--over",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    default=None,
+    help="A march (.nc) to draw over a branch.",
+)
+@force_option
+@user_errors
+def plot(file, out, over, force) -> None:
+    """Draw a saved sweep, time history, limit cycle, modes, branch or march (.nc, or simulate's
+    .csv) without recomputing."""
+    from aeroharvest.plotting import plot_dataset
+    from aeroharvest.storage import read_dataset
+
+    target = out or file.with_suffix(".png")
+    if target.resolve() == file.resolve():
+        raise ParameterError(f"--out {str(target)!r} is the file to draw: choose another")
+    data = read_dataset(file)
+    extra = None if over is None else read_dataset(over)
+    if extra is not None and extra.attrs.get("analysis") != "march":
+        raise ParameterError(f"--over {over}: a march dataset (aeroharvest march --out) is needed")
+    check_out(target, "figure", force)
+    try:
+        with whole():
+            written = plot_dataset(data, target, over=extra)
+    except (ValueError, KeyError) as exc:
+        raise ParameterError(f"{file}: {exc}") from None
+    click.echo(f"wrote {written}")
+
+
+@click.command()
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=Path("paper"),
+    show_default=True,
+    help="Folder for the figures, their data and the report.",
+)
+@click.option("--quick", is_flag=True, help="Coarse grids (a smoke test of the whole pipeline).")
+@click.option("--workers", type=int, default=None, help="Processes (default: all cores).")
+@user_errors
+def reproduce(out, quick, workers) -> None:
+    """Reproduce the paper: figures 2-17, their data (NetCDF) and report.md / report.html."""
+    import time
+
+    from aeroharvest.reproduce import ReproduceSettings
+    from aeroharvest.reproduce import reproduce as run_reproduction
+    from aeroharvest.storage import check_folder
+
+    if workers is not None and not 1 <= workers <= 256:
+        raise ParameterError(
+            f"--workers = {workers!r} is out of range: a whole number from 1 to 256"
+        )
+    check_folder(out)
+    started = time.perf_counter()
+    report = run_reproduction(out, ReproduceSettings(quick=quick, workers=workers))
+    click.echo(
+        f"wrote {report} and {len(list(out.glob('fig*.png')))} figures to {out}/ in "
+        f"{time.perf_counter() - started:.1f} s"
+    )

@@ -1,0 +1,136 @@
+"""Commands of the linear analyses: ``flutter`` and ``eigenvalues``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from aeroharvest.cli.app import (
+    case_options,
+    echo_json,
+    resolve_case,
+)
+from aeroharvest.cli.support import (
+    FLAGS,
+    check_out,
+    check_speed,
+    exit_with_status,
+    force_option,
+    name_flags,
+    status_text,
+    user_errors,
+    whole,
+)
+from aeroharvest.validation import ParameterError
+
+
+@click.command()
+@case_options
+@click.option(
+    "--max-speed",
+    type=float,
+    default=200.0,
+    show_default=True,
+    help="Highest speed U/(omega_h b) scanned.",
+)
+@click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+@user_errors
+def flutter(case, assignments, no_harvester, max_speed, as_json) -> None:
+    """Linear flutter (Hopf) speed and frequency from the eigenvalues of A(U).
+
+    Exact Theodorsen cases solve det Z(i omega, U) = 0 instead; Jones-Wagner and Peters cases also
+    print the exact-Theodorsen speed of the same section.
+    """
+    from aeroharvest.analysis.linear.common import FlutterSettings
+    from aeroharvest.analysis.linear.dispatch import linear_flutter
+
+    result = linear_flutter(
+        resolve_case(case, assignments, no_harvester),
+        FlutterSettings(max_speed=max_speed, compare_theodorsen=True),
+    )
+    if as_json:
+        echo_json(result.to_dict())
+        exit_with_status(result.status)
+        return
+    click.echo(
+        f"case:              {result.case.name} ({result.case.aero.model_name}, "
+        f"{result.case.aero.reading}, "
+        f"{'with' if result.case.harvester else 'without'} harvester)"
+    )
+    if result.speed is not None:
+        click.echo(f"flutter speed:     {result.speed:.12g}  (U / omega_h b)")
+        click.echo(f"flutter frequency: {result.frequency:.12g}  (omega / omega_h)")
+        if result.characteristic_residual is not None:
+            click.echo(
+                f"check:             |det Z(i omega, U)| = {result.characteristic_residual:.1e} "
+                f"(relative), p-k growth rate {result.critical_real_part:+.1e}"
+            )
+    if result.exact_theodorsen_speed is not None and result.speed is not None:
+        relative = result.speed / result.exact_theodorsen_speed - 1.0
+        click.echo(
+            f"exact Theodorsen:  {result.exact_theodorsen_speed:.12g}  (same section; "
+            f"{result.case.aero.model_name} differs by {100 * relative:+.3f}%)"
+        )
+    if result.divergence_speed is not None:
+        click.echo(f"divergence speed:  {result.divergence_speed:.12g}")
+    message = name_flags(result.message, FLAGS["flutter"])
+    click.echo(f"status:            {status_text(result.status, message)}")
+    exit_with_status(result.status)
+
+
+@click.command()
+@case_options
+@click.option(
+    "--speeds",
+    default="0.05:3:300",
+    show_default=True,
+    metavar="START:STOP:N",
+    help="Speeds U/(omega_h b) (inclusive), or a,b,c.",
+)
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Write the modes to FILE.nc (draw with `aeroharvest plot`).",
+)
+@force_option
+@click.option("--json", "as_json", is_flag=True, help="Print growth rates and frequencies as JSON.")
+@user_errors
+def eigenvalues(case, assignments, no_harvester, speeds, out, force, as_json) -> None:
+    """Eigenvalues of A(U) against speed, mode by mode (root locus, V-g-f)."""
+    from aeroharvest.analysis.linear.dispatch import eigenvalue_sweep
+    from aeroharvest.resources import check_memory
+    from aeroharvest.storage import write_dataset
+    from aeroharvest.sweeps import parse_range, range_count
+
+    if out is not None and out.suffix != ".nc":
+        raise ParameterError(f"--out {str(out)!r}: the file must end in .nc")
+    resolved = resolve_case(case, assignments, no_harvester)
+    count = range_count(speeds)  # before the speeds exist
+    check_memory(
+        count * 200.0 * len(resolved.state_labels) ** 2,
+        f"--speeds with {count:,} speeds",
+        "use fewer speeds (the N of START:STOP:N)",
+    )
+    check_out(out, "eigenvalues", force)
+    values = parse_range(speeds)
+    for value in values:
+        check_speed("speed", float(value))
+    result = eigenvalue_sweep(resolved, values)
+    if out is not None:
+        with whole():
+            write_dataset(result.to_xarray(), out)
+        click.echo(f"wrote {out}", err=as_json)
+    if as_json:
+        echo_json(
+            {
+                "speed": result.speeds.tolist(),
+                "growth_rate": result.growth_rate.tolist(),
+                "frequency": result.frequency.tolist(),
+            }
+        )
+    elif out is None:
+        for u, row in zip(result.speeds, result.eigenvalues, strict=True):
+            modes = "  ".join(f"{z.real:+.5f}{z.imag:+.5f}j" for z in row)
+            click.echo(f"U = {u:.5g}: {modes}")

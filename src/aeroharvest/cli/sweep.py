@@ -1,0 +1,184 @@
+"""The ``sweep`` command: any quantity over the Cartesian product of case keys and speeds."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from aeroharvest.cli.app import (
+    case_options,
+    resolve_case,
+)
+from aeroharvest.cli.support import (
+    SettingOption,
+    user_errors,
+)
+from aeroharvest.validation import ParameterError
+
+
+def _parse_settings(pairs) -> dict:
+    from aeroharvest.casefile import parse_value
+
+    out = {}
+    for pair in pairs:
+        if "=" not in pair:
+            raise ParameterError(f"--setting {pair!r}: write key=value, e.g. t_end=500")
+        key, raw = pair.split("=", 1)
+        if key.strip() in out:
+            raise ParameterError(f"--setting {key.strip()!r} is given twice: give it once")
+        out[key.strip()] = parse_value(raw.strip())
+    return out
+
+
+@click.command(name="sweep")
+@case_options
+@click.option(
+    "--vary",
+    "varies",
+    multiple=True,
+    required=True,
+    metavar="KEY=START:STOP:N",
+    help="A varied key and its values (START:STOP:N inclusive, or a,b,c); repeatable. "
+    "KEY is section.key or speed.",
+)
+@click.option(
+    "--log",
+    "log_keys",
+    multiple=True,
+    metavar="KEY",
+    help="Space this key's START:STOP:N logarithmically.",
+)
+@click.option(
+    "--quantity",
+    type=click.Choice(["flutter", "search", "lco", "response"]),
+    default="flutter",
+    show_default=True,
+)
+@click.option(
+    "--setting",
+    "setting_pairs",
+    cls=SettingOption,
+    multiple=True,
+    metavar="KEY=VALUE",
+)
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    required=True,
+    help="NetCDF file; an interrupted sweep rerun with the same arguments resumes. Locked "
+    "(FILE.lock) while the sweep runs.",
+)
+@click.option(
+    "--force",
+    is_flag=True,
+    help="Overwrite --out if it is not this sweep's result; discard another sweep's unfinished "
+    "store at FILE.partial.",
+)
+@click.option("--workers", type=int, default=None, help="Local processes (default: all cores).")
+@click.option("--batch-size", type=int, default=None, help="Points per task.")
+@click.option(
+    "--scheduler",
+    default=None,
+    metavar="tcp://HOST:PORT",
+    help="Run on a Dask distributed scheduler (needs aeroharvest[dask]).",
+)
+@user_errors
+def sweep_command(
+    case,
+    assignments,
+    no_harvester,
+    varies,
+    log_keys,
+    quantity,
+    setting_pairs,
+    out,
+    force,
+    workers,
+    batch_size,
+    scheduler,
+) -> None:
+    """Sweep a quantity over the Cartesian product of varied keys; results saved to --out.
+
+    Ctrl-C (or SIGTERM) stops it within a second or so, keeping every finished batch: run the
+    same command again to resume.
+    """
+    from aeroharvest.sweeps import check_sweep_size, parse_range, range_count, sweep
+
+    resolved = resolve_case(case, assignments, no_harvester)
+    texts = {}
+    for item in varies:
+        if "=" not in item:
+            raise ParameterError(
+                f"--vary {item!r}: write KEY=START:STOP:N, e.g. harvester.kappa=2e-6:10e-6:9"
+            )
+        key, text = item.split("=", 1)
+        if key.strip() in texts:
+            raise ParameterError(
+                f"--vary {key.strip()!r} is given twice: give all its values in one --vary"
+            )
+        if no_harvester and key.strip().startswith("harvester."):
+            raise ParameterError(
+                f"--vary {key.strip()!r} and --no-harvester contradict each other: without the "
+                "harvester there is no such key"
+            )
+        if any(a.split("=", 1)[0].strip() == key.strip() for a in assignments):
+            raise ParameterError(
+                f"--vary {key.strip()!r} and --set {key.strip()}=... contradict each other: the "
+                "key is either varied or set"
+            )
+        texts[key.strip()] = text.strip()
+    for key in log_keys:
+        if key not in texts:
+            raise ParameterError(f"--log {key!r} names no --vary key")
+    if quantity is not None and all(range_count(t) > 0 for t in texts.values()):
+        # before the values exist: 10^9 points are refused here, not by the memory they take
+        check_sweep_size(tuple(range_count(t) for t in texts.values()), quantity, resolved)
+    vary = {key: parse_range(text, log=key in log_keys) for key, text in texts.items()}
+    settings = _parse_settings(setting_pairs)
+    client = None
+    if scheduler is not None:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise ParameterError(
+                "--scheduler needs Dask: pip install 'aeroharvest[dask]'"
+            ) from None
+        from aeroharvest.storage import check_output
+        from aeroharvest.sweeps import make_plan
+
+        plan = make_plan(resolved, vary, quantity, settings)  # mistakes first, then connect
+        if out.suffix != ".nc":
+            raise ParameterError(f"--out {str(out)!r}: the file must end in .nc")
+        check_output(out, kind="sweep", force=force, identity=plan.fingerprint())
+        try:
+            from distributed.comm.addressing import parse_address, parse_host_port
+
+            port = parse_host_port(parse_address(scheduler)[1])[1]  # malformed: before Client
+            if not 0 < int(port) < 65536:
+                raise ValueError(f"port {port} is not 1 to 65535")
+            # not the default client: a failed connection must leave nothing behind for xarray
+            client = Client(scheduler, timeout=10, set_as_default=False)
+        except (OSError, TimeoutError, ValueError, TypeError) as exc:
+            reason = " ".join(str(exc).split()) or type(exc).__name__
+            raise ParameterError(
+                f"--scheduler {scheduler!r}: cannot connect ({reason}); give tcp://HOST:PORT"
+            ) from None
+    try:
+        data = sweep(
+            resolved,
+            vary,
+            quantity,
+            settings=settings,
+            store=out,
+            workers=workers,
+            batch_size=batch_size,
+            client=client,
+            force=force,
+        )
+    finally:
+        if client is not None:
+            client.close()
+    failed = int((data["status"].values == "error").sum())
+    shape = " x ".join(f"{n} {k}" for k, n in data.sizes.items())
+    click.echo(f"wrote {out}: {data['status'].size} points ({shape}), {failed} failed")

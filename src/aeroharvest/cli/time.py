@@ -1,0 +1,294 @@
+"""Commands in time: ``simulate``, the paper's ``search`` and the hysteresis ``march``."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import click
+
+from aeroharvest.cli.app import (
+    METHODS,
+    case_options,
+    echo_json,
+    resolve_case,
+)
+from aeroharvest.cli.support import (
+    FLAGS,
+    MAX_SEARCH_RUNS,
+    check_history_memory,
+    check_out,
+    check_speed,
+    exit_with_status,
+    force_option,
+    name_flags,
+    status_text,
+    user_errors,
+    whole,
+)
+from aeroharvest.validation import ParameterError
+
+
+@click.command()
+@case_options
+@click.option("--speed", type=float, required=True, help="Speed U/(omega_h b).")
+@click.option("--t-end", type=float, default=200.0, show_default=True, help="End time (omega_h t).")
+@click.option("--method", type=click.Choice(METHODS), default="rk4", show_default=True)
+@click.option("--dt", type=float, default=None, help="RK4 step (default 0.02).")
+@click.option("--rtol", type=float, default=None, help="Adaptive methods (default 1e-10).")
+@click.option("--atol", type=float, default=None, help="Adaptive methods (default 1e-12).")
+@click.option(
+    "--save-every",
+    type=click.IntRange(min=1),
+    default=None,
+    help="RK4: keep every N-th step (default 1).",
+)
+@click.option(
+    "--fma",
+    is_flag=True,
+    help="Fuse multiplies and adds (faster; results differ in the last bits).",
+)
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Write the history to FILE.nc (NetCDF) or FILE.csv.",
+)
+@force_option
+@user_errors
+def simulate(
+    case,
+    assignments,
+    no_harvester,
+    speed,
+    t_end,
+    method,
+    dt,
+    rtol,
+    atol,
+    save_every,
+    fma,
+    out,
+    force,
+) -> None:
+    """Simulate a time history at one speed (a summary on stdout; the history to --out)."""
+    from aeroharvest.analysis.time.simulate import simulate as run_simulation
+    from aeroharvest.resources import (
+        SHARE,
+        available_memory,
+        check_memory,
+        time_history_bytes,
+        time_history_samples,
+    )
+    from aeroharvest.storage import write_time_history
+    from aeroharvest.validation import check_range
+
+    if out is not None and out.suffix not in (".nc", ".csv"):
+        raise ParameterError(f"--out {str(out)!r}: the file must end in .nc or .csv")
+    from aeroharvest.integrators import IntegratorSettings
+
+    resolved = resolve_case(case, assignments, no_harvester)
+    check_speed("speed", speed)
+    check_range("t_end", t_end, above=0.0)
+    if dt is not None:
+        check_range("dt", dt, above=0.0)
+    samples = time_history_samples(t_end, method=method, dt=dt, save_every=save_every)
+    states = len(resolved.state_labels)
+    needed = time_history_bytes(samples, states)
+    every = math.ceil(needed / (SHARE * (available_memory() or needed)) * (save_every or 1))
+    check_memory(
+        needed,
+        f"--t-end {t_end:g} ({samples:,.0f} samples of {states} states)",
+        (
+            f"keep every N-th step with --save-every N (N >= {every}), or shorten --t-end"
+            if method == "rk4"
+            else "shorten --t-end, or use --method rk4 with --save-every N"
+        ),
+    )
+    check_out(out, "time-history", force)
+    result = run_simulation(
+        resolved,
+        speed=speed,
+        t_end=t_end,
+        integrator=IntegratorSettings.from_options(
+            method=method, dt=dt, rtol=rtol, atol=atol, fma=fma or None
+        ),
+        save_every=save_every,
+    )
+    click.echo(f"status: {status_text(result.status, result.message)}")
+    click.echo(f"samples: {len(result.t)} to t = {result.t[-1]:.6g} ({result.method})")
+    final = ", ".join(f"{k} = {v:.6g}" for k, v in zip(result.labels, result.y[-1], strict=True))
+    click.echo(f"final state: {final}")
+    largest = ", ".join(
+        f"{k} = {abs(result.y[:, i]).max():.6g}" for i, k in enumerate(result.labels[:2])
+    )
+    click.echo(f"largest |state|: {largest}")
+    if out is not None:
+        with whole():
+            write_time_history(result, out)
+        click.echo(f"wrote {out}")
+    exit_with_status(result.status)
+
+
+@click.command()
+@case_options
+@click.option(
+    "--tol", "tolerance", type=float, default=1e-3, show_default=True, help="E of Eq. (5)."
+)
+@click.option(
+    "--absolute", is_flag=True, help="E is absolute (default: relative to the last peak)."
+)
+@click.option(
+    "--t-end", type=float, default=1000.0, show_default=True, help="Simulated time per run."
+)
+@click.option("--signal", default="h", show_default=True, help="State whose peaks are compared.")
+@click.option(
+    "--start",
+    "start_speed",
+    type=float,
+    default=1.0,
+    show_default=True,
+    help="First speed U/(omega_h b) run.",
+)
+@click.option(
+    "--step",
+    "speed_step",
+    type=float,
+    default=0.05,
+    show_default=True,
+    help="Speed increment between runs until the criterion holds.",
+)
+@click.option("--max-speed", type=float, default=10.0, show_default=True, help="Last speed tried.")
+@click.option(
+    "--speed-tol",
+    type=float,
+    default=1e-5,
+    show_default=True,
+    help="Width of the final bisection bracket on the speed.",
+)
+@click.option("--method", type=click.Choice(METHODS), default="rk4", show_default=True)
+@click.option("--dt", type=float, default=None, help="RK4 step (default 0.02).")
+@click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+@user_errors
+def search(
+    case,
+    assignments,
+    no_harvester,
+    tolerance,
+    absolute,
+    t_end,
+    signal,
+    start_speed,
+    speed_step,
+    max_speed,
+    speed_tol,
+    method,
+    dt,
+    as_json,
+) -> None:
+    """The paper's nonlinear flutter speed (sequential search, Eq. 5), beside the Hopf speed."""
+    from tqdm import tqdm
+
+    from aeroharvest.analysis.time.search import SearchSettings, nonlinear_flutter_search
+    from aeroharvest.integrators import IntegratorSettings
+
+    settings = SearchSettings(
+        tolerance=tolerance,
+        relative=not absolute,
+        t_end=t_end,
+        signal=signal,
+        start_speed=start_speed,
+        speed_step=speed_step,
+        max_speed=max_speed,
+        speed_tol=speed_tol,
+        integrator=IntegratorSettings.from_options(method=method, dt=dt),
+    )
+    resolved = resolve_case(case, assignments, no_harvester)
+    runs = (max_speed - start_speed) / speed_step
+    if runs > MAX_SEARCH_RUNS:
+        raise ParameterError(
+            f"--start {start_speed:g} to --max-speed {max_speed:g} by --step {speed_step:g} is "
+            f"{runs:.3g} runs, more than {MAX_SEARCH_RUNS:,}: raise --step or lower --max-speed"
+        )
+    check_speed("search.max_speed", max_speed)
+    check_history_memory(
+        f"each run of --t-end {t_end:g}"
+        + (f" with --dt {settings.integrator.dt:g}" if method == "rk4" else ""),
+        t_end,
+        method,
+        settings.integrator.dt,
+        len(resolved.state_labels),
+        "shorten --t-end" + (" or raise --dt" if method == "rk4" else ""),
+    )
+    with tqdm(desc="search", unit="run", disable=None, leave=False) as bar:
+
+        def progress(evaluation):
+            bar.set_postfix(speed=f"{evaluation.speed:.6f}")
+            bar.update()
+
+        result = nonlinear_flutter_search(resolved, settings, progress=progress)
+    if as_json:
+        echo_json(result.to_dict())
+        exit_with_status(result.status)
+        return
+    click.echo(f"nonlinear flutter speed: {result.speed}  (paper's criterion, Eq. 5)")
+    click.echo(f"Hopf (linear) speed:     {result.hopf_speed}")
+    if result.difference is not None:
+        click.echo(f"difference:              {result.difference:+.6g}")
+    click.echo(
+        f"settings: E = {tolerance:g} ({'absolute' if absolute else 'relative'}), "
+        f"t_end = {t_end:g}, signal = {signal}, start = {start_speed:g}, "
+        f"step = {speed_step:g}, method = {method}"
+        + (f", dt = {settings.integrator.dt:g}" if method == "rk4" else "")
+    )
+    message = name_flags(result.message, FLAGS["search"])
+    click.echo(f"status: {status_text(result.status, message)}")
+    exit_with_status(result.status)
+
+
+@click.command()
+@case_options
+@click.option("--speeds", required=True, metavar="LOW:HIGH:N", help="Speeds swept up, then down.")
+@click.option(
+    "--settle", type=float, default=2000.0, show_default=True, help="Time run at each speed."
+)
+@click.option(
+    "--window", type=float, default=200.0, show_default=True, help="Amplitude over the last WINDOW."
+)
+@click.option("--dt", type=float, default=None, help="RK4 step (default 0.02).")
+@click.option(
+    "--out", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Write to FILE.nc."
+)
+@click.option("--json", "as_json", is_flag=True, help="Print the sweep as JSON.")
+@user_errors
+def march(case, assignments, no_harvester, speeds, settle, window, dt, out, as_json) -> None:
+    """Hysteresis by brute force: march up in speed, each run from the last state, then down."""
+    from tqdm import tqdm
+
+    from aeroharvest.analysis.time.march import MarchSettings
+    from aeroharvest.analysis.time.march import march as run_march
+    from aeroharvest.integrators import IntegratorSettings
+    from aeroharvest.storage import write_dataset
+    from aeroharvest.sweeps import parse_range
+
+    values = parse_range(speeds)
+    settings = MarchSettings(
+        settle_time=settle, window=window, integrator=IntegratorSettings.from_options(dt=dt)
+    )
+    with tqdm(total=2 * len(values), desc="march", unit="run", disable=None, leave=False) as bar:
+        result = run_march(
+            resolve_case(case, assignments, no_harvester),
+            values,
+            settings,
+            progress=lambda done, total: bar.update(),
+        )
+    if out is not None:
+        write_dataset(result.to_xarray(), out)
+        click.echo(f"wrote {out}", err=as_json)
+    if as_json:
+        echo_json(result.to_dict())
+        return
+    click.echo(f"{'speed':>12s} {'A_h up':>12s} {'A_h down':>12s}")
+    for u, a, b in zip(result.speeds, result.up, result.down, strict=True):
+        click.echo(f"{u:12.8g} {a:12.6g} {b:12.6g}")
+    click.echo(result.message)
