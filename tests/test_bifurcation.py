@@ -63,7 +63,7 @@ def test_bautin_normal_form_branch_fold_and_multipliers_are_exact():
     r = 0.1
     m = 4
     t = np.arange(m) * 2 * np.pi / m
-    points, bifurcations, status, _ = continue_family(
+    trace = continue_family(
         family,
         np.column_stack([r * np.cos(t), r * np.sin(t)]),
         2 * np.pi,
@@ -72,6 +72,7 @@ def test_bautin_normal_form_branch_fold_and_multipliers_are_exact():
         direction=-1.0,
         settings=ContinuationSettings(steps_per_segment=200, parameter_scale=0.25),
     )
+    points, bifurcations, status = trace.points, trace.bifurcations, trace.status
     assert status == "reached"
     for point in points:
         radius = point.amplitude["x"]
@@ -113,7 +114,7 @@ def test_period_doubling_of_the_rossler_cycle_is_located_where_a_multiplier_is_m
         states.append(
             flow(field, states[-1], duration=period / m, n_steps=300, tangent=np.zeros((3, 0))).y
         )
-    points, bifurcations, status, _ = continue_family(
+    trace = continue_family(
         FieldFamily(fields=_rossler, labels=("x", "y", "z")),
         np.array(states),
         period,
@@ -121,6 +122,7 @@ def test_period_doubling_of_the_rossler_cycle_is_located_where_a_multiplier_is_m
         stop=3.0,
         settings=ContinuationSettings(segments=m, steps_per_segment=300),
     )
+    bifurcations, status = trace.bifurcations, trace.status
     assert status == "reached"
     (doubling,) = bifurcations
     assert doubling.type == "period-doubling"
@@ -167,7 +169,7 @@ def test_torus_bifurcation_is_located_where_a_complex_pair_crosses_the_unit_circ
     m = 4
     t = np.arange(m) * 2 * np.pi / m
     states = np.column_stack([np.cos(t), np.sin(t), np.zeros(m), np.zeros(m)])
-    points, bifurcations, status, _ = continue_family(
+    trace = continue_family(
         FieldFamily(fields=_cycle_and_oscillator, labels=("x", "y", "u", "w")),
         states,
         2 * np.pi,
@@ -176,6 +178,7 @@ def test_torus_bifurcation_is_located_where_a_complex_pair_crosses_the_unit_circ
         scale=np.ones(4),
         settings=ContinuationSettings(segments=m, steps_per_segment=200, parameter_scale=0.3),
     )
+    points, bifurcations, status = trace.points, trace.bifurcations, trace.status
     assert status == "reached"
     (torus,) = bifurcations
     assert torus.type == "torus" and abs(torus.point.value) < 1e-8
@@ -359,7 +362,8 @@ def test_cli_hopf_branch_boundary_and_march_give_their_json_keys(tmp_path):
     assert result.exit_code == 0, result.output
     data = json.loads(result.stdout)
     for key in (
-        "hopf_speed",
+        "value",
+        "speed",
         "frequency",
         "first_lyapunov_coefficient",
         "criticality",

@@ -1,22 +1,26 @@
-"""Exit codes by status class: every status the code can produce is in the table, the CLI exits
-with its class's code (JSON still printed), and the help says so."""
+"""Exit codes by status class: every status is a member of its family's enumeration, with its exit
+class and meaning; every result of every analysis carries one; the CLI exits with its class's code
+(JSON still printed), and the help says so."""
 
-import ast
+import dataclasses
 import json
-from pathlib import Path
+import typing
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
-import aeroharvest
+import aeroharvest as ah
 from aeroharvest import status
 from aeroharvest.cli import main
+from aeroharvest.results import Result
 
-#: Every status the analyses can produce today, with the exit code of its class (issue 9).
+#: Every status the analyses can produce, with the exit code of its class (issues 9 and 16).
 EVERY_STATUS = {
     "flutter": 0,
     "stable": 3,
     "unstable-at-start": 3,
+    "computed": 0,
     "completed": 0,
     "non-finite": 4,
     "out-of-bounds": 4,
@@ -26,6 +30,7 @@ EVERY_STATUS = {
     "decaying": 3,
     "unbounded": 3,
     "not-settled": 4,
+    "not-converged": 4,
     "found": 0,
     "not-found": 3,
     "fired-at-start": 3,
@@ -33,67 +38,28 @@ EVERY_STATUS = {
     "error": 4,
     # branches of cycles
     "reached": 0,
+    "reached-bifurcation": 0,
     "max-points": 4,
     "diverged": 3,
     "returned-to-equilibrium": 3,
-    # the numerics work
-    "not-converged": 4,
-    "numerically-unstable": 4,
+    # boundaries and marches
+    "traced": 0,
+    "incomplete": 3,
+    "swept": 0,
 }
 
-SOURCE = Path(aeroharvest.__file__).parent
-
-
-def _strings_for_status(value: ast.AST, position: int | None) -> list[str]:
-    """String constants that ``value`` gives to ``status`` (directly, in a tuple, an if-else)."""
-    if isinstance(value, ast.Constant) and isinstance(value.value, str) and position is None:
-        return [value.value]
-    if isinstance(value, ast.IfExp):
-        return _strings_for_status(value.body, position) + _strings_for_status(
-            value.orelse, position
-        )
-    if isinstance(value, ast.Tuple) and position is not None and position < len(value.elts):
-        return _strings_for_status(value.elts[position], None)
-    return []
-
-
-def statuses_in_source() -> dict[str, str]:
-    """Every literal the package's source sets as a status, with where it stands."""
-    found: dict[str, str] = {}
-    for path in sorted(SOURCE.rglob("*.py")):
-        tree = ast.parse(path.read_text())
-        where = str(path.relative_to(SOURCE))
-        for node in ast.walk(tree):
-            literals: list[str] = []
-            if isinstance(node, ast.keyword) and node.arg == "status":
-                literals = _strings_for_status(node.value, None)
-            elif isinstance(node, ast.Dict):
-                for key, value in zip(node.keys, node.values, strict=True):
-                    if isinstance(key, ast.Constant) and key.value == "status":
-                        literals += _strings_for_status(value, None)
-            elif isinstance(node, ast.Assign):
-                for target in node.targets:
-                    if isinstance(target, ast.Name) and target.id == "status":
-                        literals += _strings_for_status(node.value, None)
-                    elif isinstance(target, ast.Tuple):
-                        names = [getattr(e, "id", None) for e in target.elts]
-                        if "status" in names:
-                            literals += _strings_for_status(node.value, names.index("status"))
-            elif (
-                isinstance(node, ast.Return)
-                and where.endswith("search.py")
-                and isinstance(node.value, ast.Tuple)
-                and len(node.value.elts) == 3
-            ):  # search_steps returns (speed, status, message)
-                literals = _strings_for_status(node.value, 1)
-            for literal in literals:
-                found.setdefault(literal, where)
-    from aeroharvest.analysis.cycles.limit_cycle import STATUSES as CYCLE_STATUSES
-    from aeroharvest.analysis.time.simulate import STATUS_NAMES
-
-    for name in list(STATUS_NAMES.values()) + list(CYCLE_STATUSES):
-        found.setdefault(name, "status tables")
-    return found
+#: Every result class, with the enumeration its status belongs to.
+RESULTS = {
+    ah.LinearFlutter: status.FlutterStatus,
+    ah.EigenvalueSweep: status.EigenvalueStatus,
+    ah.TimeHistory: status.RunStatus,
+    ah.LimitCycle: status.CycleStatus,
+    ah.NonlinearFlutter: status.SearchStatus,
+    ah.HopfPoint: status.HopfStatus,
+    ah.CycleBranch: status.BranchStatus,
+    ah.HopfBoundary: status.BoundaryStatus,
+    ah.Hysteresis: status.MarchStatus,
+}
 
 
 def test_the_table_lists_every_status_with_its_class():
@@ -103,18 +69,79 @@ def test_the_table_lists_every_status_with_its_class():
         assert row.code in status.CLASSES and row.meaning and row.analyses
 
 
-def test_every_status_the_code_can_produce_is_in_the_table():
-    found = statuses_in_source()
-    # the scan finds what it must (it would miss nothing silently)
-    assert {"flutter", "stable", "unstable-at-start", "found", "not-found", "error"} <= set(found)
-    assert {"limit-cycle", "decaying", "unbounded", "not-settled", "completed"} <= set(found)
-    unknown = {name: where for name, where in found.items() if name not in status.STATUSES}
-    assert not unknown, f"statuses without an exit code: {unknown}"
+def test_every_member_carries_its_class_meaning_and_string():
+    for family in status.FAMILIES:
+        for member in family:
+            assert isinstance(member, str) and member == member.value
+            assert member.code in status.CLASSES and member.meaning
+            assert status.exit_code(member) == member.code == status.exit_code(member.value)
+            assert json.dumps(member) == json.dumps(member.value)  # JSON reads the string
+            assert member.success == (member.code == status.ANSWER)
 
 
 def test_an_unknown_status_is_never_an_answer():
     assert status.exit_code("some-status-added-later") == status.NOT_ESTABLISHED == 4
     assert status.interrupted_exit_code(2) == 130 and status.interrupted_exit_code(15) == 143
+
+
+def test_every_result_class_declares_its_family_and_follows_the_protocol():
+    for cls, family in RESULTS.items():
+        hints = typing.get_type_hints(cls)
+        assert hints["status"] is family, cls
+        names = {f.name for f in dataclasses.fields(cls)}
+        assert {"status", "message"} <= names, cls
+        for method in ("to_dict", "to_xarray"):
+            assert callable(getattr(cls, method, None)), (cls, method)
+        assert isinstance(getattr(cls, "success", None), property), cls
+
+
+@pytest.fixture(scope="module")
+def results():
+    """One result of every analysis, answers and not."""
+    case = ah.load_case("seed-quasi-steady")
+    linear = ah.with_overrides(case, ["structure.delta=0"])
+    short = ah.SearchSettings(tolerance=1e-2, t_end=200.0, start_speed=1.9, speed_step=0.1)
+    return [
+        ah.flutter(case),
+        ah.flutter(case, ah.FlutterSettings(max_speed=1.5)),
+        ah.eigenvalue_sweep(case, [0.5, 1.0]),
+        ah.simulate(case, speed=2.1, t_end=20.0),
+        ah.limit_cycle(case, speed=2.1),
+        ah.limit_cycle(linear, speed=1.5),
+        ah.nonlinear_flutter_search(case, short),
+        ah.hopf(case),
+        ah.hopf(case, "harvester.kappa", speed=2.0, range=(1e-6, 1.1e-6)),
+        ah.continue_cycles(case, stop=2.05, max_points=5),
+        ah.hopf_boundary(case, "harvester.kappa", [2e-6, 8e-6]),
+        ah.march(case, [2.05, 2.1], ah.MarchSettings(settle_time=300.0, window=50.0)),
+    ]
+
+
+def test_every_result_carries_a_member_of_its_family(results):
+    for result in results:
+        family = RESULTS[type(result)]
+        assert isinstance(result.status, family), (type(result).__name__, result.status)
+        assert isinstance(result, Result)
+        assert result.success == (result.status.code == status.ANSWER)
+        assert result.message and result.to_dict()["status"] == result.status
+        dataset = result.to_xarray()
+        assert dataset.attrs["analysis"], type(result).__name__
+        assert dataset.attrs["status"] == str(result.status)
+    assert {r.status for r in results} >= {"flutter", "stable", "decaying", "limit-cycle"}
+
+
+def test_a_parameter_is_named_value_beside_the_parameter(results):
+    point = next(r for r in results if isinstance(r, ah.HopfPoint) and r.parameter != "speed")
+    data = point.to_dict()
+    assert data["value"] == point.value and data["speed"] == 2.0 and "hopf_speed" not in data
+    speed = next(r for r in results if isinstance(r, ah.HopfPoint) and r.parameter == "speed")
+    assert speed.to_dict()["value"] == speed.to_dict()["speed"] == speed.value
+    branch = next(r for r in results if isinstance(r, ah.CycleBranch)).to_dict()
+    assert all(p["value"] == p["speed"] for p in branch["points"])
+    boundary = next(r for r in results if isinstance(r, ah.HopfBoundary)).to_dict()
+    assert all(
+        np.isfinite(p["hopf_value"]) and p["speed"] == p["hopf_value"] for p in boundary["points"]
+    )
 
 
 def run(*args):

@@ -22,7 +22,7 @@ from typing import Concatenate, ParamSpec, TypeVar
 
 from aeroharvest._version import __version__ as __version__
 from aeroharvest.analysis.bifurcation import boundary as _boundary
-from aeroharvest.analysis.bifurcation import continuation as _continuation
+from aeroharvest.analysis.bifurcation import case_branch as _case_branch
 from aeroharvest.analysis.bifurcation import hopf as _hopf
 from aeroharvest.analysis.bifurcation.boundary import HopfBoundary
 from aeroharvest.analysis.bifurcation.branch import ContinuationSettings, CycleBranch
@@ -114,7 +114,7 @@ limit_cycle = _resolving(_limit_cycle.limit_cycle)
 nonlinear_flutter_search = _resolving(_search.nonlinear_flutter_search)
 march = _resolving(_march.march)
 hopf = _resolving(_hopf.hopf)
-continue_cycles = _resolving(_continuation.continue_cycles)
+continue_cycles = _resolving(_case_branch.continue_cycles)
 hopf_boundary = _resolving(_boundary.hopf_boundary)
 
 

@@ -150,9 +150,9 @@ def plot_branch(
     x = data["value"].values
     stable = data["stable"].values.astype(bool)
     hopf = summary.get("hopf") or {}
-    if hopf.get("hopf_speed") is not None and len(x):
+    if hopf.get("value") is not None and len(x):
         # the branch is born at the Hopf point with zero amplitude and power
-        x = np.concatenate([[hopf["hopf_speed"]], x])
+        x = np.concatenate([[hopf["value"]], x])
         stable = np.concatenate([[stable[0]], stable])
     for ax, name in zip(axes[:, 0], panels, strict=True):
         y = data[name].values
@@ -167,12 +167,12 @@ def plot_branch(
             key = "h" if name == "amplitude_h" else None
             value = bifurcation["amplitude"].get(key) if key else None
             if value is None:
-                k = int(np.argmin(np.abs(x - bifurcation["speed"])))
+                k = int(np.argmin(np.abs(x - bifurcation["value"])))
                 value = y[k]
-            ax.plot(bifurcation["speed"], value, "o", color="C3", ms=6)
+            ax.plot(bifurcation["value"], value, "o", color="C3", ms=6)
             ax.annotate(
                 bifurcation["type"],
-                (bifurcation["speed"], value),
+                (bifurcation["value"], value),
                 fontsize=7,
                 xytext=(4, 4),
                 textcoords="offset points",
@@ -225,14 +225,14 @@ def plot_boundary(data, path: str | Path) -> Path:
     fig, axes = _figure(2, 1, figsize=(6.5, 6), sharex=True)
     kinds = data["criticality"].values
     for kind, style in (("supercritical", "-"), ("subcritical", "--")):
-        y = np.where(kinds == kind, data["hopf_speed"].values, np.nan)
+        y = np.where(kinds == kind, data["hopf_value"].values, np.nan)
         axes[0].plot(x, y, style, color="C0", label=f"Hopf ({kind})")
-    if np.isfinite(data["fold_speed"].values).any():
-        axes[0].plot(x, data["fold_speed"].values, ":", color="C1", label="fold of cycles")
+    if np.isfinite(data["fold_value"].values).any():
+        axes[0].plot(x, data["fold_value"].values, ":", color="C1", label="fold of cycles")
     for point in json.loads(data.attrs.get("bautin", "[]")):
-        axes[0].plot(point["value"], point["hopf_speed"], "o", color="C3", label="Bautin point")
+        axes[0].plot(point["value"], point["hopf_value"], "o", color="C3", label="Bautin point")
         axes[1].plot(point["value"], 0.0, "o", color="C3")
-    axes[0].set_ylabel(label("speed"))
+    axes[0].set_ylabel(label(data.attrs.get("first", "speed")))
     axes[1].plot(x, data["first_lyapunov_coefficient"].values, color="C2")
     axes[1].axhline(0.0, color="k", lw=0.6)
     axes[1].set_ylabel(r"$\ell_1$")

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from aeroharvest.analysis.bifurcation.continuation import continue_cycles
+from aeroharvest.analysis.bifurcation.case_branch import continue_cycles
 from aeroharvest.analysis.cycles.limit_cycle import limit_cycle
 from aeroharvest.analysis.linear.dispatch import linear_flutter
 from aeroharvest.analysis.time.peaks import peaks

@@ -14,10 +14,7 @@ from aeroharvest.cli.app import (
     parameter_options,
     resolve_case,
 )
-from aeroharvest.cli.support import (
-    exit_with_status,
-    user_errors,
-)
+from aeroharvest.cli.support import exit_with_status, status_text, user_errors
 from aeroharvest.validation import ParameterError
 
 
@@ -104,7 +101,7 @@ def branch(
     """Continue a branch of limit cycles: amplitudes, powers, stability, folds, tori."""
     from tqdm import tqdm
 
-    from aeroharvest.analysis.bifurcation.continuation import continue_cycles
+    from aeroharvest.analysis.bifurcation.case_branch import continue_cycles
     from aeroharvest.analysis.cycles.limit_cycle import LimitCycle, limit_cycle
     from aeroharvest.storage import write_dataset
 
@@ -112,7 +109,7 @@ def branch(
     start: str | LimitCycle = "hopf"
     if from_lco is not None:
         cycle = limit_cycle(resolved, speed=from_lco)
-        if cycle.status != "limit-cycle":
+        if not cycle.success:
             raise ParameterError(
                 f"--from-lco {from_lco:g}: no limit cycle there ({cycle.status}: {cycle.message})"
             )
@@ -202,6 +199,7 @@ def boundary(case, assignments, no_harvester, second, points, folds, out, as_jso
         click.echo(f"wrote {out}", err=as_json)
     if as_json:
         echo_json(result.to_dict())
+        exit_with_status(result.status)
         return
     click.echo(f"{key:>16s} {'Hopf speed':>14s} {'l1':>12s}  criticality   fold")
     for p in result.points:
@@ -213,4 +211,5 @@ def boundary(case, assignments, no_harvester, second, points, folds, out, as_jso
         )
     for p in result.bautin:
         click.echo(f"Bautin point at {key} = {p.value:.10g}, Hopf speed {p.hopf.value:.10g}")
-    click.echo(result.message)
+    click.echo(f"status: {status_text(result.status, result.message)}")
+    exit_with_status(result.status)

@@ -84,7 +84,7 @@ def lco(
         exit_with_status(result.status)
         return
     click.echo(f"status: {status_text(result.status, result.message)}")
-    if result.status == "limit-cycle":
+    if result.success:
         click.echo(f"period:    {result.period:.10g}")
         for label, value in result.amplitude.items():
             click.echo(f"amplitude {label:10s} {value:.10g}")

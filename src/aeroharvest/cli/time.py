@@ -287,8 +287,10 @@ def march(case, assignments, no_harvester, speeds, settle, window, dt, out, as_j
         click.echo(f"wrote {out}", err=as_json)
     if as_json:
         echo_json(result.to_dict())
+        exit_with_status(result.status)
         return
     click.echo(f"{'speed':>12s} {'A_h up':>12s} {'A_h down':>12s}")
     for u, a, b in zip(result.speeds, result.up, result.down, strict=True):
         click.echo(f"{u:12.8g} {a:12.6g} {b:12.6g}")
-    click.echo(result.message)
+    click.echo(f"status: {status_text(result.status, result.message)}")
+    exit_with_status(result.status)

@@ -7,7 +7,7 @@ Hopf point in the first parameter (the speed by default) is found and classified
 Bautin point is located by Brent's method on ``l1``: there the Hopf point turns from super- to
 subcritical and a fold of cycles is born. With ``folds=True`` the fold of cycles is found on the
 subcritical side by continuing the branch from the Hopf point to its first fold
-(:func:`aeroharvest.analysis.bifurcation.continuation.continue_cycles`).
+(:func:`aeroharvest.analysis.bifurcation.case_branch.continue_cycles`).
 """
 
 from __future__ import annotations
@@ -24,13 +24,15 @@ from aeroharvest.analysis.bifurcation.hopf import HopfPoint, hopf
 from aeroharvest.model import Case
 from aeroharvest.model.case import check_case
 from aeroharvest.model.keys import check_key, with_values
+from aeroharvest.results import Outcome
+from aeroharvest.status import BoundaryStatus, HopfStatus
 from aeroharvest.validation import ParameterError
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class BoundaryPoint:
     """The boundary at one value of the second parameter: the Hopf point there, and the fold
-    of cycles (None where there is none or it was not asked for)."""
+    of cycles (None where there is none or it was not asked for), both in the first parameter."""
 
     value: float
     hopf: HopfPoint
@@ -38,21 +40,25 @@ class BoundaryPoint:
     fold_amplitude: float | None = None
 
     def to_dict(self) -> dict:
-        """Plain-data form."""
+        """Plain-data form: ``value`` is the second parameter's, ``hopf_value`` and
+        ``fold_value`` the first parameter's (the speed, by default), ``speed`` the speed at the
+        Hopf point."""
         return {
             "value": self.value,
-            "hopf_speed": self.hopf.value,
+            "hopf_value": self.hopf.value,
+            "speed": self.hopf.speed,
+            "status": self.hopf.status,
             "frequency": self.hopf.frequency,
             "first_lyapunov_coefficient": self.hopf.first_lyapunov_coefficient,
             "criticality": self.hopf.criticality,
             "amplitude_coefficient": self.hopf.amplitude_coefficient,
-            "fold_speed": self.fold,
+            "fold_value": self.fold,
             "fold_amplitude_h": self.fold_amplitude,
         }
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class HopfBoundary:
+class HopfBoundary(Outcome):
     """The Hopf boundary of a case in one parameter against a second one.
 
     Parameters
@@ -69,6 +75,8 @@ class HopfBoundary:
         The located points where ``l1 = 0``.
     message : str
         What was found, in words.
+    status : BoundaryStatus, optional
+        ``"traced"`` (a Hopf point at every value), ``"incomplete"`` or ``"not-found"``.
 
     See Also
     --------
@@ -88,6 +96,7 @@ class HopfBoundary:
     points: tuple[BoundaryPoint, ...]
     bautin: tuple[BoundaryPoint, ...]
     message: str
+    status: BoundaryStatus = BoundaryStatus.TRACED
 
     __repr__ = _display.text_repr
     _repr_html_ = _display.html_repr
@@ -99,7 +108,7 @@ class HopfBoundary:
             ("points", len(self.points), ""),
             ("bautin", ", ".join(f"{p.value:.6g}" for p in self.bautin) or None, self.parameter),
         ]
-        return _display.Summary("HopfBoundary", None, self.message, rows)
+        return _display.Summary("HopfBoundary", self.status, self.message, rows)
 
     def to_dict(self) -> dict:
         """Plain-data form (the CLI's JSON).
@@ -114,6 +123,7 @@ class HopfBoundary:
             "first_parameter": self.first,
             "points": [p.to_dict() for p in self.points],
             "bautin": [p.to_dict() for p in self.bautin],
+            "status": self.status,
             "message": self.message,
             "case": self.case.to_dict(),
         }
@@ -124,7 +134,8 @@ class HopfBoundary:
         Returns
         -------
         xarray.Dataset
-            Hopf speed, frequency, ``l1``, ``K_h``, fold speed and criticality over ``parameter``.
+            The Hopf point (``hopf_value``, in the first parameter), frequency, ``l1``, ``K_h``,
+            the fold (``fold_value``) and the criticality over ``parameter``.
         """
         import xarray as xr
 
@@ -135,11 +146,11 @@ class HopfBoundary:
             )
 
         names = (
-            "hopf_speed",
+            "hopf_value",
             "frequency",
             "first_lyapunov_coefficient",
             "amplitude_coefficient",
-            "fold_speed",
+            "fold_value",
         )
         data = {name: (self.parameter, column(name)) for name in names}
         data["criticality"] = (
@@ -151,7 +162,9 @@ class HopfBoundary:
             coords={self.parameter: [p.value for p in self.points]},
             attrs={
                 "analysis": "boundary",
+                "status": str(self.status),
                 "parameter": self.parameter,
+                "first": self.first,
                 "bautin": json.dumps([p.to_dict() for p in self.bautin], default=float),
                 "message": self.message,
                 "case": json.dumps(self.case.to_dict()),
@@ -161,7 +174,7 @@ class HopfBoundary:
 
 def _fold_of(case: Case, point: HopfPoint, first: str, speed) -> tuple[float | None, float | None]:
     """The first fold of the branch that starts at a subcritical Hopf point."""
-    from aeroharvest.analysis.bifurcation.continuation import continue_cycles
+    from aeroharvest.analysis.bifurcation.case_branch import continue_cycles
 
     if point.criticality != "subcritical":
         return None, None
@@ -256,14 +269,47 @@ def hopf_boundary(
     for k, value in enumerate(values):
         found = point_at(value)
         fold = fold_amplitude = None
-        if folds and found.status == "found":
+        if folds and found.status == HopfStatus.FOUND:
             fold, fold_amplitude = _fold_of(at(value), found, first, speed)
         points.append(
             BoundaryPoint(value=float(value), hopf=found, fold=fold, fold_amplitude=fold_amplitude)
         )
         if progress is not None:
             progress(k + 1, len(values))
-    bautin = []
+    bautin, unlocated = _bautin_points(points, point_at)
+    count = sum(p.hopf.status == HopfStatus.FOUND for p in points)
+    message = (
+        f"Hopf points at {count} of {len(points)} values of {parameter}; "
+        f"{len(bautin)} generalised Hopf (Bautin) point(s) where l1 changes sign"
+    )
+    status = BoundaryStatus.TRACED
+    if count < len(points) or unlocated:
+        status = BoundaryStatus.NOT_FOUND if count == 0 else BoundaryStatus.INCOMPLETE
+        missing = [f"{p.value:g}" for p in points if p.hopf.status != HopfStatus.FOUND]
+        if missing:
+            message += f"; none at {parameter} = {', '.join(missing[:8])}: {status.hint}"
+        if unlocated:
+            message += (
+                f"; l1 changes sign between {', '.join(unlocated)} but the Bautin point could "
+                "not be located there (a value between has no Hopf point)"
+            )
+    return HopfBoundary(
+        case=case,
+        parameter=parameter,
+        first=first,
+        points=tuple(points),
+        bautin=tuple(bautin),
+        message=message,
+        status=status,
+    )
+
+
+def _bautin_points(
+    points: list[BoundaryPoint], point_at: Callable[[float], HopfPoint]
+) -> tuple[list[BoundaryPoint], list[str]]:
+    """The Bautin points located where ``l1`` changes sign between two neighbouring values, and
+    the brackets where a value between had no Hopf point (so none could be located)."""
+    bautin, unlocated = [], []
     for a, b in zip(points[:-1], points[1:], strict=True):
         la, lb = a.hopf.first_lyapunov_coefficient, b.hopf.first_lyapunov_coefficient
         if la is None or lb is None or la * lb >= 0:
@@ -272,21 +318,17 @@ def hopf_boundary(
         def l1(value: float) -> float:
             found = point_at(value).first_lyapunov_coefficient
             if found is None:
-                raise ParameterError(f"no Hopf point at {parameter} = {value:g}")
+                raise _NoHopfPoint(value)
             return found
 
-        value = brentq(l1, a.value, b.value, xtol=1e-12 * max(1.0, abs(a.value)), rtol=1e-12)
+        try:
+            value = brentq(l1, a.value, b.value, xtol=1e-12 * max(1.0, abs(a.value)), rtol=1e-12)
+        except _NoHopfPoint:
+            unlocated.append(f"{a.value:g} and {b.value:g}")
+            continue
         bautin.append(BoundaryPoint(value=float(value), hopf=point_at(value)))
-    count = sum(p.hopf.status == "found" for p in points)
-    message = (
-        f"Hopf points at {count} of {len(points)} values of {parameter}; "
-        f"{len(bautin)} generalised Hopf (Bautin) point(s) where l1 changes sign"
-    )
-    return HopfBoundary(
-        case=case,
-        parameter=parameter,
-        first=first,
-        points=tuple(points),
-        bautin=tuple(bautin),
-        message=message,
-    )
+    return bautin, unlocated
+
+
+class _NoHopfPoint(Exception):
+    """A value inside a Bautin point's bracket has no Hopf point: the point cannot be located."""

@@ -14,19 +14,12 @@ from aeroharvest import _display
 from aeroharvest.analysis.bifurcation.hopf import HopfPoint
 from aeroharvest.integrators.tableaus import TABLEAUS
 from aeroharvest.model import Case
+from aeroharvest.results import Outcome
+from aeroharvest.status import BranchStatus
 from aeroharvest.validation import ParameterError, check_choice, check_range
 
-BIFURCATIONS = ("fold", "period-doubling", "torus")
-
-
-STATUSES = (
-    "reached",
-    "max-points",
-    "diverged",
-    "returned-to-equilibrium",
-    "step-too-small",
-    "unbounded",
-)
+#: Every status of a branch: why it ended.
+STATUSES = tuple(BranchStatus)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -124,11 +117,13 @@ class BranchPoint:
     return_residual: float
     label: str = ""
 
-    def to_dict(self, parameter: str) -> dict:
-        """Plain-data form; ``speed`` is the parameter's value (the issue's JSON)."""
+    def to_dict(self, parameter: str, speed: float | None = None) -> dict:
+        """Plain-data form: ``value`` is the parameter's, ``speed`` the speed of the cycle (the
+        value itself for the speed, else the fixed ``speed``)."""
         return {
-            "speed": self.value,
+            "value": self.value,
             "parameter": parameter,
+            "speed": self.value if parameter == "speed" else speed,
             "period": self.period,
             "amplitude": dict(self.amplitude),
             "power": dict(self.power),
@@ -149,12 +144,14 @@ class Bifurcation:
     type: str
     point: BranchPoint
 
-    def to_dict(self, parameter: str) -> dict:
-        """Plain-data form (the issue's JSON: ``type``, ``speed``, ``amplitude``, ``period``)."""
+    def to_dict(self, parameter: str, speed: float | None = None) -> dict:
+        """Plain-data form: ``type``, ``value`` (the parameter's), ``speed``, ``amplitude``,
+        ``period`` and the multipliers."""
         return {
             "type": self.type,
-            "speed": self.point.value,
+            "value": self.point.value,
             "parameter": parameter,
+            "speed": self.point.value if parameter == "speed" else speed,
             "amplitude": dict(self.point.amplitude),
             "period": self.point.period,
             "multipliers": [[float(z.real), float(z.imag)] for z in self.point.multipliers],
@@ -162,7 +159,7 @@ class Bifurcation:
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class CycleBranch:
+class CycleBranch(Outcome):
     """A branch of limit cycles (see the module docstring).
 
     Parameters
@@ -179,8 +176,9 @@ class CycleBranch:
         Folds, period doublings and torus points located on the way.
     hopf : HopfPoint or None
         The Hopf point the branch started from.
-    status : str
-        Why the branch ended (``"reached"`` when it reached ``stop``).
+    status : BranchStatus
+        Why the branch ended (``"reached"`` when it reached ``stop``, ``"reached-bifurcation"``
+        at its first bifurcation of the type ``until`` asked for).
     message : str
         The same in words.
     settings : ContinuationSettings
@@ -208,7 +206,7 @@ class CycleBranch:
     points: tuple[BranchPoint, ...]
     bifurcations: tuple[Bifurcation, ...]
     hopf: HopfPoint | None
-    status: str
+    status: BranchStatus
     message: str
     settings: ContinuationSettings
     linear_flutter_speed: float | None = None
@@ -232,17 +230,6 @@ class CycleBranch:
             ("linear_flutter_speed", self.linear_flutter_speed, _display.SPEED),
         ]
         return _display.Summary("CycleBranch", self.status, self.message, rows)
-
-    @property
-    def success(self) -> bool:
-        """Whether the branch reached its end value.
-
-        Returns
-        -------
-        bool
-            True if the status is ``reached``.
-        """
-        return self.status == "reached"
 
     def values(self) -> np.ndarray:
         """The parameter along the branch.
@@ -271,8 +258,8 @@ class CycleBranch:
             "hopf": None
             if self.hopf is None
             else {k: v for k, v in self.hopf.to_dict().items() if k not in ("case", "eigenvector")},
-            "points": [p.to_dict(self.parameter) for p in self.points],
-            "bifurcations": [b.to_dict(self.parameter) for b in self.bifurcations],
+            "points": [p.to_dict(self.parameter, self.speed) for p in self.points],
+            "bifurcations": [b.to_dict(self.parameter, self.speed) for b in self.bifurcations],
             "settings": asdict(self.settings),
             "case": self.case.to_dict(),
         }
@@ -313,6 +300,8 @@ class CycleBranch:
             coords={"point": np.arange(len(self.points))},
             attrs={
                 "analysis": "branch",
+                "status": str(self.status),
+                "message": self.message,
                 "parameter": self.parameter,
                 "result": json.dumps(summary, default=float),
                 "case": json.dumps(self.case.to_dict()),

@@ -4,11 +4,11 @@ A cycle is found by multiple shooting (:mod:`~aeroharvest.analysis.cycles.shooti
 adds the pseudo-arclength row ``tau . (X - X^ref) - ds = 0`` to its cycle and phase rows, for
 ``X = (x_0, .., x_{m-1}, T, p)`` (scaled), and steps along the tangent ``tau``.
 
-Along the branch: the step size adapts to Newton's iterations; a **fold** of cycles (saddle-node)
-is where the parameter's component of the tangent changes sign, a **period doubling** where a real
-multiplier crosses -1, a **torus** (Neimark-Sacker) point where a complex pair crosses the unit
-circle; each is located by the Illinois method on its test function between the two points that
-bracket it, and so are the user's points (``at``, AUTO's user points). Each point carries the
+Along the branch (:class:`Continuation`, a state and its named steps): the predictor steps along
+the tangent, Newton corrects, the step size adapts to Newton's iterations; the bifurcations
+(:mod:`~aeroharvest.analysis.bifurcation.events`: folds, period doublings, tori) are detected by
+the sign of their test functions between two points and located by the Illinois method, and so are
+the user's points (``at``, AUTO's user points). Each point carries the
 period, the half peak-to-peak amplitudes and the Eq. (4) powers measured as ``lco`` measures them
 (:func:`aeroharvest.analysis.cycles.measures.cycle_measures`).
 
@@ -24,25 +24,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from aeroharvest.analysis.bifurcation.branch import (
-    BIFURCATIONS,
     Bifurcation,
     BranchPoint,
     ContinuationSettings,
-    CycleBranch,
 )
-from aeroharvest.analysis.bifurcation.families import CaseFamily, ParameterAxis
-from aeroharvest.analysis.bifurcation.hopf import hopf, hopf_of_flutter
+from aeroharvest.analysis.bifurcation.events import BIFURCATIONS, illinois, indicators
 from aeroharvest.analysis.cycles import shooting
-from aeroharvest.analysis.cycles.limit_cycle import LimitCycle
 from aeroharvest.analysis.cycles.shooting import (
     ShootingProblem,
     Solution,
     newton,
     split_multipliers,
 )
-from aeroharvest.integrators.driver import flow
-from aeroharvest.model import Case
-from aeroharvest.model.case import check_case
+from aeroharvest.status import BranchStatus
 from aeroharvest.validation import ParameterError, check_choice, check_range
 
 
@@ -78,77 +72,66 @@ class _Node:
         return self.multipliers[1:]
 
 
-def _tests(node: _Node) -> dict[str, float]:
-    """The test functions of the bifurcations at a node (each changes sign at one)."""
-    others = node.others
-    complex_pairs = others[np.abs(others.imag) > 1e-8 * np.maximum(np.abs(others), 1e-300)]
-    torus = float(np.max(np.abs(complex_pairs)) - 1.0) if complex_pairs.size else -1.0
-    return {
-        "fold": float(node.tangent[-1]),
-        "period-doubling": float(np.real(np.prod(others + 1.0))) if others.size else 1.0,
-        "torus": torus,
-    }
+@dataclass(frozen=True, eq=False)
+class BranchTrace:
+    """What a continuation of any family found: the points in arclength order, the bifurcations
+    located on the way, and why it ended (``status`` and ``message``)."""
+
+    points: tuple[BranchPoint, ...]
+    bifurcations: tuple[Bifurcation, ...]
+    status: BranchStatus
+    message: str
 
 
-def continue_family(
-    family,
-    states: np.ndarray,
-    period: float,
-    value: float,
-    *,
-    stop: float,
-    scale: np.ndarray | None = None,
-    direction: float | None = None,
-    at: Sequence[float] = (),
-    max_points: int = 200,
-    until: str | None = None,
-    divergence: float | None = None,
-    parameter: str = "p",
-    settings: ContinuationSettings | None = None,
-    progress: Callable[[BranchPoint], None] | None = None,
-) -> tuple[list[BranchPoint], list[Bifurcation], str, str]:
-    """The continuation itself, for any family (:class:`CaseFamily`, :class:`FieldFamily`):
-    from a guess of the cycle at ``value`` (``states``, the ``(segments, n)`` starts of the
-    segments, and ``period``), on towards ``stop``. ``direction`` (the sign of the first step in
-    the parameter) defaults to towards ``stop``; ``scale`` (per state) to the guess's size.
-    Returns the points, the bifurcations, the status and the message (see
-    :func:`continue_cycles`)."""
-    settings = settings or ContinuationSettings()
-    stop = check_range("stop", stop)
-    if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 2:
-        raise ParameterError(f"max_points = {max_points!r}: a whole number >= 2")
-    targets = [check_range("at", v) for v in at]
-    if until is not None:
-        check_choice("until", until, BIFURCATIONS)
-    states = np.asarray(states, dtype=float)
-    if states.shape != (settings.segments, len(family.labels)):
-        raise ParameterError(
-            f"states has shape {states.shape}: ({settings.segments}, {len(family.labels)}) is needed"
-        )
-    if scale is None:
-        size = np.max(np.abs(states), axis=0)
-        scale = np.maximum(size / max(size[family.phase_index], 1e-300), 1e-9 * size.max())
-    period0, value0 = float(period), float(value)
-    direction_hint = direction
-    problem = ShootingProblem(family, settings, scale, period0, value0)
-    first = newton(problem, problem.pack(states, period0, value0), None, fixed_value=True)
-    if first is None:
-        raise ParameterError(
-            "the first cycle did not converge: lower continuation.start_offset, or start from "
-            "a cycle found by lco"
-        )
-    tau = _tangent(first.jacobian, None)
-    if direction_hint is not None:
-        if np.sign(tau[-1]) != direction_hint:
-            tau = -tau
-    elif np.sign(tau[-1]) != np.sign(stop - value0) and tau[-1] != 0:
-        tau = -tau
+class Continuation:
+    """One branch being continued: the state of the march and its named steps.
 
-    points: list[BranchPoint] = []
-    bifurcations: list[Bifurcation] = []
+    The state is the last accepted point (``node``), the arclength step ``ds``, the points and
+    bifurcations found so far, and the status. Each step is a method of its own: :meth:`predict`
+    (along the tangent), :meth:`correct` (Newton on the cycle, phase and arclength rows),
+    :meth:`adapt` (the step size from Newton's effort), :meth:`detect` (the bifurcations between
+    two points, each then located by :meth:`locate`) and :meth:`locate` (Illinois on a test
+    function in the arclength); :meth:`step` makes one step of the march and :meth:`run` marches
+    to the end.
+    """
 
-    def node_of(solution: Solution, previous: np.ndarray | None) -> _Node:
-        _, _, value = problem.unpack(solution.x)
+    def __init__(
+        self,
+        problem: ShootingProblem,
+        family,
+        settings: ContinuationSettings,
+        *,
+        stop: float,
+        targets: Sequence[float],
+        max_points: int,
+        until: str | None,
+        divergence: float | None,
+        parameter: str,
+        progress: Callable[[BranchPoint], None] | None,
+    ):
+        self.problem = problem
+        self.family = family
+        self.settings = settings
+        self.stop = stop
+        self.targets = list(targets)
+        self.max_points = max_points
+        self.until = until
+        self.divergence = divergence
+        self.parameter = parameter
+        self.progress = progress
+        self.points: list[BranchPoint] = []
+        self.bifurcations: list[Bifurcation] = []
+        self.status = BranchStatus.MAX_POINTS
+        self.message = f"the branch has max_points = {max_points} points"
+        self.ds = settings.step
+        self.node: _Node | None = None
+        self.first_size = 0.0
+
+    # --- points --------------------------------------------------------------------------------
+
+    def node_of(self, solution: Solution, previous: np.ndarray | None) -> _Node:
+        """A converged solution as a point of the march: its tangent and its multipliers."""
+        _, _, value = self.problem.unpack(solution.x)
         values = np.linalg.eigvals(shooting.monodromy(solution.runs))
         trivial, others = split_multipliers(values)
         return _Node(
@@ -158,15 +141,16 @@ def continue_family(
             value=value,
         )
 
-    def point_of(node: _Node, label: str = "") -> BranchPoint:
-        states_, period, value = problem.unpack(node.solution.x)
-        measures = problem.measure(node.solution.x)
+    def point_of(self, node: _Node, label: str = "") -> BranchPoint:
+        """The branch's record of a point, with what ``lco`` measures on a cycle."""
+        states, period, value = self.problem.unpack(node.solution.x)
+        measures = self.problem.measure(node.solution.x)
         others = node.others
         largest = float(np.max(np.abs(others))) if others.size else 0.0
         point = BranchPoint(
             value=value,
             period=period,
-            states=states_,
+            states=states,
             multipliers=node.multipliers,
             stable=bool(largest < 1.0),
             max_multiplier=largest,
@@ -176,22 +160,85 @@ def continue_family(
             return_residual=measures.return_residual,
             label=label,
         )
-        if progress is not None:
-            progress(point)
+        if self.progress is not None:
+            self.progress(point)
         return point
 
-    def correct(base: _Node, ds: float) -> Solution | None:
-        guess = base.solution.x + ds * base.tangent
-        return newton(
-            problem, guess, base.solution.x, arclength=(base.solution.x, base.tangent, ds)
-        )
+    def size_of(self, node: _Node) -> float:
+        """The peak-to-peak of the phase state over the shooting points (shrinks to 0 at a Hopf
+        point)."""
+        states, _, _ = self.problem.unpack(node.solution.x)
+        return float(np.ptp(states[:, self.family.phase_index]))
 
-    def at_value(base: _Node, end: _Node, target: float, left: _Node | None = None) -> _Node | None:
+    def start(self, first: Solution, tangent: np.ndarray) -> None:
+        """The first point, converged with the parameter held, and the tangent to leave it by."""
+        _, _, value = self.problem.unpack(first.x)
+        trivial, others = split_multipliers(np.linalg.eigvals(shooting.monodromy(first.runs)))
+        self.node = _Node(
+            solution=first,
+            tangent=tangent,
+            multipliers=np.concatenate([[trivial], others]),
+            value=value,
+        )
+        self.points.append(self.point_of(self.node))
+        self.first_size = self.size_of(self.node)
+
+    # --- the named steps -----------------------------------------------------------------------
+
+    def predict(self, base: _Node, ds: float) -> np.ndarray:
+        """The predictor: ``ds`` along ``base``'s tangent."""
+        return base.solution.x + ds * base.tangent
+
+    def correct(self, base: _Node, ds: float) -> Solution | None:
+        """Newton from the predictor, on the cycle and phase rows and the arclength row at ``ds``
+        from ``base``; None where it does not converge."""
+        x = base.solution.x
+        return newton(self.problem, self.predict(base, ds), x, arclength=(x, base.tangent, ds))
+
+    def adapt(self, solution: Solution) -> None:
+        """The next step from Newton's effort: a predictor good enough for 3 iterations or fewer
+        lengthens it, 6 or more shorten it."""
+        if solution.iterations <= 3:
+            self.ds = min(self.settings.max_step, 1.5 * self.ds)
+        elif solution.iterations >= 6:
+            self.ds *= 0.5
+
+    def locate(
+        self, base: _Node, ds_end: float, test: Callable[[_Node], float], g0: float, g1: float
+    ) -> _Node | None:
+        """The point between ``base`` and the arclength ``ds_end`` where ``test`` vanishes."""
+
+        def point_at(s: float) -> _Node | None:
+            solution = self.correct(base, s)
+            return None if solution is None else self.node_of(solution, base.tangent)
+
+        return illinois(point_at, test, ds_end, g0, g1, self.settings.locate_tolerance)
+
+    def detect(self, base: _Node, new: _Node, ds: float) -> None:
+        """Every bifurcation whose test function changes sign between two points, located and
+        added to the branch."""
+        before, after = indicators(base), indicators(new)
+        for kind in BIFURCATIONS:
+            if before[kind] * after[kind] < 0:
+                found = self.locate(
+                    base, ds, lambda x, kind=kind: indicators(x)[kind], before[kind], after[kind]
+                )
+                if found is not None:
+                    point = self.point_of(found, kind)
+                    self.bifurcations.append(Bifurcation(type=kind, point=point))
+                    self.points.append(point)
+
+    # --- points at given values ------------------------------------------------------------------
+
+    def at_value(
+        self, base: _Node, end: _Node, target: float, left: _Node | None = None
+    ) -> _Node | None:
         """The cycle at parameter ``target`` between two points: Newton with the parameter held
         (its phase against ``base``, as ``end``'s), from the cubic Hermite interpolant in the
         parameter through the nearer of ``base`` and ``left`` (a point located between them
         before, with ``base``'s phase), ``end`` and their tangents (the parameter is monotone
         there: no fold between); the chord if a tangent is parallel to the parameter's axis."""
+        problem = self.problem
         if left is None or (left.value - base.value) * (target - left.value) < 0:
             left = base  # no point between base and target yet
         x0, x1 = left.solution.x, end.solution.x
@@ -217,316 +264,211 @@ def continue_family(
         solution = newton(problem, guess, base.solution.x, fixed_value=True)
         if solution is None:
             return None
-        return node_of(solution, base.tangent)
+        return self.node_of(solution, base.tangent)
 
     def crossing_point(
-        base: _Node, end: _Node, ds_end: float, target: float, left: _Node | None = None
+        self, base: _Node, end: _Node, ds_end: float, target: float, left: _Node | None = None
     ) -> _Node | None:
+        """The cycle at ``target`` between ``base`` and ``end``: with the parameter held where no
+        fold lies between them, else (or where that fails) located in the arclength."""
         if not any(
             b.type == "fold"
             and min(base.value, end.value) <= b.point.value <= max(base.value, end.value)
-            for b in bifurcations[-1:]
+            for b in self.bifurcations[-1:]
         ):
-            found = at_value(base, end, target, left)
+            found = self.at_value(base, end, target, left)
             if found is not None:
                 return found
-        return locate(
+        return self.locate(
             base, ds_end, lambda x: x.value - target, base.value - target, end.value - target
         )
 
-    def locate(base: _Node, ds_end: float, g: Callable[[_Node], float], g0: float, g1: float):
-        """Illinois on ``s in (0, ds_end)`` for ``g(node(s)) = 0``."""
-        lo, hi, f_lo, f_hi = 0.0, ds_end, g0, g1
-        side = 0
-        best = None
-        for _ in range(60):
-            if abs(hi - lo) <= settings.locate_tolerance * max(abs(ds_end), 1e-300):
-                break
-            s = (lo * f_hi - hi * f_lo) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo + hi)
-            if not lo < s < hi:
-                s = 0.5 * (lo + hi)
-            solution = correct(base, s)
-            if solution is None:
-                s = 0.5 * (lo + hi)
-                solution = correct(base, s)
-                if solution is None:
-                    break
-            node = node_of(solution, base.tangent)
-            value = g(node)
-            best = node
-            if value == 0.0:
-                break
-            if (value > 0) == (f_hi > 0):
-                hi, f_hi = s, value
-                if side == 1:
-                    f_lo *= 0.5
-                side = 1
-            else:
-                lo, f_lo = s, value
-                if side == -1:
-                    f_hi *= 0.5
-                side = -1
-        return best
-
-    node = node_of(first, None)
-    node = _Node(
-        solution=node.solution, tangent=tau, multipliers=node.multipliers, value=node.value
-    )
-    points.append(point_of(node))
-    ds = settings.step
-    status, message = "max-points", f"the branch has max_points = {max_points} points"
-
-    def size_of(node: _Node) -> float:
-        states_, _, _ = problem.unpack(node.solution.x)
-        return float(np.ptp(states_[:, family.phase_index]))
-
-    first_size = size_of(node)
-    while len(points) < max_points:
-        solution = correct(node, ds)
-        if solution is None:
-            ds *= 0.5
-            if ds < settings.min_step:
-                status = "step-too-small"
-                message = (
-                    f"continuation could not converge below the arclength step "
-                    f"{settings.min_step:g} at {parameter} = {node.value:.8g} (a branch point "
-                    "or a sharp turn); lower continuation.min_step or tolerance"
-                )
-                break
-            continue
-        new = node_of(solution, node.tangent)
-        if size_of(new) < 0.05 * first_size:
-            # back onto the equilibrium (another Hopf point): the "cycle" there is no cycle
-            status = "returned-to-equilibrium"
-            message = (
-                f"the cycles shrank onto the equilibrium near {parameter} = {new.value:.8g}: a "
-                "Hopf point (continue from there with start='hopf' to see its other side) or, "
-                "with freeplay, cycles shrinking into the gap (a grazing, not located here)"
-            )
-            break
-        # bifurcations between node and new
-        before, after = _tests(node), _tests(new)
-        for kind in BIFURCATIONS:
-            if before[kind] * after[kind] < 0:
-                found = locate(
-                    node, ds, lambda x, kind=kind: _tests(x)[kind], before[kind], after[kind]
-                )
-                if found is not None:
-                    point = point_of(found, kind)
-                    bifurcations.append(Bifurcation(type=kind, point=point))
-                    points.append(point)
-        if until is not None and any(b.type == until for b in bifurcations):
-            status = "reached"
-            message = f"the branch ended at its first {until}, {parameter} = {bifurcations[-1].point.value:.10g}"
-            break
-        # user points and the end value
-        crossing = [v for v in targets if (node.value - v) * (new.value - v) < 0 or new.value == v]
-        left = None  # the last point located between node and new, with node's phase
-        for v in sorted(crossing, key=lambda v: abs(v - node.value)):
-            found = crossing_point(node, new, ds, v, left)
+    def user_points(self, base: _Node, new: _Node, ds: float) -> _Node | None:
+        """The points at the values ``at`` passed between two points, nearest first; the last
+        located (with ``base``'s phase), or None."""
+        crossing = [
+            v for v in self.targets if (base.value - v) * (new.value - v) < 0 or new.value == v
+        ]
+        left = None
+        for v in sorted(crossing, key=lambda v: abs(v - base.value)):
+            found = self.crossing_point(base, new, ds, v, left)
             if found is not None:
-                points.append(point_of(found, "user"))
+                self.points.append(self.point_of(found, "user"))
                 left = found
-        if (node.value - stop) * (new.value - stop) <= 0 and new.value != node.value:
-            found = crossing_point(node, new, ds, stop, left)
+        return left
+
+    # --- the march -----------------------------------------------------------------------------
+
+    def end(self, status: BranchStatus, message: str) -> bool:
+        """End the branch with ``status``; False, for :meth:`step` to return."""
+        self.status, self.message = status, message
+        return False
+
+    def advance(self, base: _Node) -> Solution | None:
+        """The corrected next point, the step halved until Newton converges; None (and the
+        branch ended) once it falls below its minimum."""
+        while True:
+            solution = self.correct(base, self.ds)
+            if solution is not None:
+                return solution
+            self.ds *= 0.5
+            if self.ds < self.settings.min_step:
+                self.end(
+                    BranchStatus.STEP_TOO_SMALL,
+                    f"continuation could not converge below the arclength step "
+                    f"{self.settings.min_step:g} at {self.parameter} = {base.value:.8g} (a branch "
+                    "point or a sharp turn); lower continuation.min_step or tolerance",
+                )
+                return None
+
+    def step(self) -> bool:
+        """One step of the march; False once the branch has ended (its status says why)."""
+        node = self.node
+        assert node is not None, "start the continuation first"
+        if len(self.points) >= self.max_points:
+            return False
+        solution = self.advance(node)
+        if solution is None:
+            return False
+        ds = self.ds
+        new = self.node_of(solution, node.tangent)
+        if self.size_of(new) < 0.05 * self.first_size:
+            # back onto the equilibrium (another Hopf point): the "cycle" there is no cycle
+            return self.end(
+                BranchStatus.RETURNED_TO_EQUILIBRIUM,
+                f"the cycles shrank onto the equilibrium near {self.parameter} = "
+                f"{new.value:.8g}: a Hopf point (continue from there with start='hopf' to see "
+                "its other side) or, with freeplay, cycles shrinking into the gap (a grazing, "
+                "not located here)",
+            )
+        self.detect(node, new, ds)
+        if self.until is not None and any(b.type == self.until for b in self.bifurcations):
+            return self.end(
+                BranchStatus.REACHED_BIFURCATION,
+                f"the branch ended at its first {self.until}, {self.parameter} = "
+                f"{self.bifurcations[-1].point.value:.10g}",
+            )
+        left = self.user_points(node, new, ds)
+        if (node.value - self.stop) * (new.value - self.stop) <= 0 and new.value != node.value:
+            found = self.crossing_point(node, new, ds, self.stop, left)
             if found is not None:
-                points.append(point_of(found, "end"))
-            status, message = "reached", f"the branch reached {parameter} = {stop:g}"
-            break
-        point = point_of(new)
-        points.append(point)
-        node = new
+                self.points.append(self.point_of(found, "end"))
+            return self.end(
+                BranchStatus.REACHED, f"the branch reached {self.parameter} = {self.stop:g}"
+            )
+        return self.accept(new, solution)
+
+    def accept(self, new: _Node, solution: Solution) -> bool:
+        """``new`` as the next point of the branch; False if it ends the branch (past the
+        displacement bound, past static divergence)."""
+        point = self.point_of(new)
+        self.points.append(point)
+        self.node = new
         bounded = [
             point.amplitude[label] <= bound
-            for label, bound in zip(family.labels, family.bounds, strict=True)
+            for label, bound in zip(self.family.labels, self.family.bounds, strict=True)
         ]
         if not all(bounded):
-            status, message = "unbounded", "the cycle grew past the displacement bound"
-            break
-        if divergence is not None and new.value > divergence:
-            status = "diverged"
-            message = f"the branch passed the static divergence speed {divergence:.8g}"
-            break
-        # step control on Newton's effort: a predictor good enough for 3 iterations or fewer
-        if solution.iterations <= 3:
-            ds = min(settings.max_step, 1.5 * ds)
-        elif solution.iterations >= 6:
-            ds *= 0.5
-    return points, bifurcations, status, message
+            return self.end(BranchStatus.UNBOUNDED, "the cycle grew past the displacement bound")
+        if self.divergence is not None and new.value > self.divergence:
+            return self.end(
+                BranchStatus.DIVERGED,
+                f"the branch passed the static divergence speed {self.divergence:.8g}",
+            )
+        self.adapt(solution)
+        return True
+
+    def run(self) -> BranchTrace:
+        """March until the branch ends.
+
+        Returns
+        -------
+        BranchTrace
+            The points, the bifurcations, the status and the message.
+        """
+        while self.step():
+            pass
+        return BranchTrace(
+            points=tuple(self.points),
+            bifurcations=tuple(self.bifurcations),
+            status=self.status,
+            message=self.message,
+        )
 
 
-def continue_cycles(
-    case: Case,
-    start: str | LimitCycle = "hopf",
-    parameter: str = "speed",
+def _checked_start(family, settings: ContinuationSettings, states, max_points, at, until):
+    """The start's shape, ``max_points``, the values ``at`` and ``until``, checked."""
+    if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 2:
+        raise ParameterError(f"max_points = {max_points!r}: a whole number >= 2")
+    targets = [check_range("at", v) for v in at]
+    if until is not None:
+        check_choice("until", until, BIFURCATIONS)
+    states = np.asarray(states, dtype=float)
+    if states.shape != (settings.segments, len(family.labels)):
+        raise ParameterError(
+            f"states has shape {states.shape}: ({settings.segments}, {len(family.labels)}) is needed"
+        )
+    return states, targets
+
+
+def continue_family(
+    family,
+    states: np.ndarray,
+    period: float,
+    value: float,
     *,
     stop: float,
-    speed: float | None = None,
+    scale: np.ndarray | None = None,
+    direction: float | None = None,
     at: Sequence[float] = (),
     max_points: int = 200,
-    hopf_range: tuple[float, float] | None = None,
     until: str | None = None,
+    divergence: float | None = None,
+    parameter: str = "p",
     settings: ContinuationSettings | None = None,
     progress: Callable[[BranchPoint], None] | None = None,
-) -> CycleBranch:
-    """Continue a branch of limit cycles of ``case`` in ``parameter`` up to ``stop``.
-
-    Parameters
-    ----------
-    case : Case or str
-        A :class:`Case`, a case file or a preset name.
-    start : str or LimitCycle, optional
-        ``"hopf"`` (the predicted small cycle at the first Hopf point) or a
-        :class:`~aeroharvest.analysis.cycles.limit_cycle.LimitCycle` found by ``limit_cycle`` (its speed
-        and the case's value of ``parameter`` are where the branch starts).
-    parameter : str, optional
-        ``"speed"`` or a numeric case key at a fixed ``speed``.
-    stop : float
-        The branch ends when the parameter reaches this value (after any folds on the way), or
-        at ``max_points``, at static divergence, when the cycle grows past the displacement bound
-        or shrinks back onto the equilibrium, or when the step falls below its minimum.
-    speed : float, optional
-        The fixed speed ``U/(omega_h b)``, when ``parameter`` is a case key.
-    at : sequence of float, optional
-        Parameter values where points are located exactly, every time the branch passes them.
-    max_points : int, optional
-        The most points on the branch (at least 2).
-    hopf_range : tuple of float, optional
-        For a case key, the range searched for the Hopf point.
-    until : str, optional
-        End the branch at its first bifurcation of this type (``"fold"``, ...), if it comes
-        before ``stop``.
-    settings : ContinuationSettings, optional
-        Shooting, steps, tolerances (:class:`ContinuationSettings`).
-    progress : callable, optional
-        Called with each new point.
-
-    Returns
-    -------
-    CycleBranch
-        The points (period, amplitudes, Eq. (4) powers, Floquet multipliers, stability), the
-        bifurcations located on the way, and the status.
-
-    Raises
-    ------
-    ParameterError
-        If the start, the parameter or a setting is not valid, or there is no Hopf point to start from.
-
-    See Also
-    --------
-    hopf : The Hopf point a branch starts from.
-    limit_cycle : One cycle at one speed.
-
-    Examples
-    --------
-    >>> import aeroharvest as ah
-    >>> branch = ah.continue_cycles("seed-quasi-steady", stop=2.1, at=[2.05])
-    >>> branch.status, [b.type for b in branch.bifurcations]
-    ('reached', [])
-    """
-    case = check_case(case)
+) -> BranchTrace:
+    """The continuation itself, for any family (:class:`CaseFamily`, :class:`FieldFamily`):
+    from a guess of the cycle at ``value`` (``states``, the ``(segments, n)`` starts of the
+    segments, and ``period``), on towards ``stop``. ``direction`` (the sign of the first step in
+    the parameter) defaults to towards ``stop``; ``scale`` (per state) to the guess's size.
+    Returns the points, the bifurcations, the status and the message (see
+    :func:`continue_cycles`); a first cycle that does not converge is the status
+    ``"not-converged"``, with no points."""
     settings = settings or ContinuationSettings()
-    if isinstance(start, LimitCycle):
-        if parameter != "speed" and speed is None:
-            speed = start.speed
-        case = start.case
-    axis = ParameterAxis(case, parameter, speed)
-    if axis.is_speed:
-        check_range("stop", stop, above=0.0)
-        for v in at:
-            check_range("at", v, above=0.0)
-    if not case.aero.time_domain:
-        raise ParameterError(
-            f"aero.model = {case.aero.model_name!r} cannot march in time: continue cycles with "
-            "'quasi-steady', 'unsteady' or 'peters'"
+    stop = check_range("stop", stop)
+    states, targets = _checked_start(family, settings, states, max_points, at, until)
+    if scale is None:
+        size = np.max(np.abs(states), axis=0)
+        scale = np.maximum(size / max(size[family.phase_index], 1e-300), 1e-9 * size.max())
+    period0, value0 = float(period), float(value)
+    problem = ShootingProblem(family, settings, scale, period0, value0)
+    first = newton(problem, problem.pack(states, period0, value0), None, fixed_value=True)
+    if first is None:
+        status = BranchStatus.NOT_CONVERGED
+        return BranchTrace(
+            points=(),
+            bifurcations=(),
+            status=status,
+            message=f"the first cycle did not converge at {parameter} = {value0:.8g}: {status.hint}",
         )
-    n = len(case.state_labels)
-    m = settings.segments
-    hopf_point = None
-    flutter_speed = None
-    divergence = None
-    if axis.is_speed:
-        from aeroharvest.analysis.linear.dispatch import linear_flutter
-
-        linear = linear_flutter(case)
-        flutter_speed, divergence = linear.speed, linear.divergence_speed
-
-    # --- the first cycle
-    if isinstance(start, LimitCycle):
-        if start.status != "limit-cycle":
-            raise ParameterError(
-                f"start: the limit cycle's status is {start.status!r}: a closed cycle is needed"
-            )
-        value0 = start.speed if axis.is_speed else axis.value
-        period0 = float(start.period)
-        field0 = axis.field(value0)
-        y = start.cycle_y[0]
-        states = [y]
-        for _ in range(m - 1):
-            y = flow(
-                field0,
-                y,
-                duration=period0 / m,
-                n_steps=settings.steps_per_segment,
-                tangent=np.zeros((n, 0)),
-                tableau=settings.tableau,
-            ).y
-            states.append(y)
-        states = np.array(states)
-        amplitude = np.array([max(start.amplitude[label], 0.0) for label in case.state_labels])
-        scale = np.maximum(amplitude / max(start.amplitude["h"], 1e-300), 1e-9 * amplitude.max())
-        direction_hint = None
-    elif start == "hopf":
-        if axis.is_speed and hopf_range is None:
-            hopf_point = hopf_of_flutter(case, linear)  # the speed found above
-        else:
-            hopf_point = hopf(case, parameter, speed=speed, range=hopf_range)
-        if hopf_point.status != "found":
-            raise ParameterError(f"start = 'hopf': no Hopf point: {hopf_point.message}")
-        if hopf_point.amplitude_coefficient is None:
-            raise ParameterError(
-                f"start = 'hopf': the Hopf point is {hopf_point.criticality} ("
-                f"{hopf_point.message}); start from a cycle found by lco instead"
-            )
-        side = np.sign(hopf_point.amplitude_coefficient)
-        value0 = hopf_point.value + side * settings.start_offset * max(abs(hopf_point.value), 1.0)
-        amplitude_h = hopf_point.predicted_amplitude(value0)
-        period0 = 2 * np.pi / hopf_point.frequency
-        times = np.arange(m) * period0 / m
-        q = hopf_point.q
-        states = amplitude_h * np.real(
-            q[None, :] * np.exp(1j * hopf_point.frequency * times)[:, None]
-        )
-        scale = np.maximum(np.abs(q), 1e-9 * np.abs(q).max())
-        direction_hint = side
-    else:
-        raise ParameterError(f"start = {start!r}: 'hopf' or a LimitCycle")
-
-    points, bifurcations, status, message = continue_family(
-        CaseFamily(axis, settings.displacement_bound),
-        states,
-        period0,
-        value0,
+    tau = _tangent(first.jacobian, None)
+    if direction is not None:
+        if np.sign(tau[-1]) != direction:
+            tau = -tau
+    elif np.sign(tau[-1]) != np.sign(stop - value0) and tau[-1] != 0:
+        tau = -tau
+    march = Continuation(
+        problem,
+        family,
+        settings,
         stop=stop,
-        scale=scale,
-        direction=direction_hint,
-        at=at,
+        targets=targets,
         max_points=max_points,
         until=until,
         divergence=divergence,
         parameter=parameter,
-        settings=settings,
         progress=progress,
     )
-    return CycleBranch(
-        case=case,
-        parameter=axis.describe(),
-        speed=speed,
-        points=tuple(points),
-        bifurcations=tuple(bifurcations),
-        hopf=hopf_point,
-        status=status,
-        message=message,
-        settings=settings,
-        linear_flutter_speed=flutter_speed,
-    )
+    march.start(first, tau)
+    return march.run()

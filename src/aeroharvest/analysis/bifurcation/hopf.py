@@ -37,6 +37,8 @@ from aeroharvest.analysis.linear.eigenvalues import eigenvalues_of_stack, oscill
 from aeroharvest.integrators import VectorField
 from aeroharvest.model import Case
 from aeroharvest.model.case import check_case
+from aeroharvest.results import Outcome, scalar_dataset
+from aeroharvest.status import FlutterStatus, HopfStatus
 from aeroharvest.validation import ParameterError, check_range
 
 CRITICALITIES = ("supercritical", "subcritical", "degenerate", "not-smooth")
@@ -103,7 +105,7 @@ def first_lyapunov_coefficient(
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class HopfPoint:
+class HopfPoint(Outcome):
     """A Hopf point of a case in one parameter, with its type (see the module docstring).
 
     ``value`` is the parameter at the point (the Hopf speed for the speed), ``frequency`` is
@@ -133,7 +135,7 @@ class HopfPoint:
         ``"supercritical"``, ``"subcritical"``, ``"degenerate"`` or ``"not-smooth"``.
     amplitude_coefficient : float or None
         ``K_h`` of the predicted ``A_h^2 = K_h (p - p_H)``.
-    status : str
+    status : HopfStatus
         ``"found"``, ``"not-found"`` or ``"unstable-at-start"``.
     message : str
         What was found, in words.
@@ -163,7 +165,7 @@ class HopfPoint:
     first_lyapunov_coefficient: float | None
     criticality: str | None
     amplitude_coefficient: float | None
-    status: str
+    status: HopfStatus
     message: str
     q: np.ndarray | None = field(default=None, repr=False)
     p: np.ndarray | None = field(default=None, repr=False)
@@ -182,19 +184,8 @@ class HopfPoint:
         ]
         return _display.Summary("HopfPoint", self.status, self.message, rows)
 
-    @property
-    def success(self) -> bool:
-        """Whether a Hopf point was found.
-
-        Returns
-        -------
-        bool
-            True if the status is ``found``.
-        """
-        return self.status == "found"
-
     def to_dict(self) -> dict:
-        """Plain-data form (the CLI's JSON); ``hopf_speed`` is the parameter's value.
+        """Plain-data form (the CLI's JSON): ``value`` is the parameter's, ``speed`` the speed there.
 
         Returns
         -------
@@ -209,8 +200,8 @@ class HopfPoint:
 
         return {
             "parameter": self.parameter,
+            "value": self.value,
             "speed": self.speed,
-            "hopf_speed": self.value,
             "frequency": self.frequency,
             "crossing_rate": self.crossing_rate,
             "first_lyapunov_coefficient": self.first_lyapunov_coefficient,
@@ -221,6 +212,17 @@ class HopfPoint:
             "eigenvector": dict(zip(self.case.state_labels, pair(self.q) or [], strict=False)),
             "case": self.case.to_dict(),
         }
+
+    def to_xarray(self):
+        """The point's numbers as an ``xarray.Dataset`` of 0-d variables.
+
+        Returns
+        -------
+        xarray.Dataset
+            One 0-d variable per number of :meth:`to_dict`; status, message and case in the
+            attributes.
+        """
+        return scalar_dataset(self.to_dict(), self.status, self.message, "hopf")
 
     def predicted_amplitude(self, value: float) -> float | None:
         """``A_h`` of the predicted cycle at parameter ``value`` (None on the side without).
@@ -253,7 +255,7 @@ def _hopf_in_key(axis: ParameterAxis, low: float, high: float, points: int):
     growth = np.array([_critical(axis.state_matrix(v)).real for v in grid])
     crossing = np.nonzero(np.sign(growth[:-1]) != np.sign(growth[1:]))[0]
     if crossing.size == 0:
-        return None, None, "not-found"
+        return None, None, HopfStatus.NOT_FOUND
     k = int(crossing[0])
     value = brentq(
         lambda v: _critical(axis.state_matrix(v)).real,
@@ -263,7 +265,7 @@ def _hopf_in_key(axis: ParameterAxis, low: float, high: float, points: int):
         rtol=1e-15,
         maxiter=200,
     )
-    return float(value), abs(_critical(axis.state_matrix(value)).imag), "found"
+    return float(value), abs(_critical(axis.state_matrix(value)).imag), HopfStatus.FOUND
 
 
 _UNFOUND = {
@@ -387,7 +389,12 @@ def hopf_of_flutter(case: Case, flutter: LinearFlutter) -> HopfPoint:
     axis = ParameterAxis(case)
     base = {"case": case, "parameter": axis.describe(), "speed": None}
     if flutter.speed is None:
-        return HopfPoint(**base, **_UNFOUND, status="not-found", message=flutter.message)
+        status = (
+            HopfStatus.UNSTABLE_AT_START
+            if flutter.status == FlutterStatus.UNSTABLE_AT_START
+            else HopfStatus.NOT_FOUND
+        )
+        return HopfPoint(**base, **_UNFOUND, status=status, message=flutter.message)
     return _classified(axis, base, flutter.speed, flutter.frequency)
 
 
@@ -399,6 +406,8 @@ def _classified(axis: ParameterAxis, base: dict, value: float, frequency: float)
     sigma = float(np.real(np.vdot(p, axis.matrix_derivative(value) @ q)))
     field_ = axis.field(value)
     found = {"value": float(value), "frequency": float(frequency), "crossing_rate": sigma}
+    if axis.is_speed:  # the speed at the Hopf point is the point's value
+        base = {**base, "speed": float(value)}
     if not field_.smooth:
         return HopfPoint(
             **base,
@@ -406,7 +415,7 @@ def _classified(axis: ParameterAxis, base: dict, value: float, frequency: float)
             first_lyapunov_coefficient=None,
             criticality="not-smooth",
             amplitude_coefficient=None,
-            status="found",
+            status=HopfStatus.FOUND,
             message=(
                 "Hopf point of the linear system found; the first Lyapunov coefficient is not "
                 "defined: the vector field is not smooth at the equilibrium (freeplay). Cycles "
@@ -439,7 +448,7 @@ def _classified(axis: ParameterAxis, base: dict, value: float, frequency: float)
         first_lyapunov_coefficient=l1,
         criticality=criticality,
         amplitude_coefficient=coefficient,
-        status="found",
+        status=HopfStatus.FOUND,
         message=message,
         q=q,
         p=p,

@@ -36,9 +36,12 @@ from aeroharvest.integrators import IntegratorSettings, integrate
 from aeroharvest.integrators.kernels import MAX_STEPS, STEP_TOO_SMALL, SUCCESS
 from aeroharvest.model import AeroelasticSystem, Case
 from aeroharvest.model.case import check_case
+from aeroharvest.results import Outcome
+from aeroharvest.status import CycleStatus
 from aeroharvest.validation import ParameterError, check_range
 
-STATUSES = ("limit-cycle", "decaying", "unbounded", "not-settled", "not-converged")
+#: Every status of a limit cycle.
+STATUSES = tuple(CycleStatus)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -124,7 +127,7 @@ class CycleSettings:
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class LimitCycle:
+class LimitCycle(Outcome):
     """Result of :func:`limit_cycle`.
 
     ``status`` is one of ``"limit-cycle"``, ``"decaying"``, ``"unbounded"``, ``"not-settled"``.
@@ -143,7 +146,7 @@ class LimitCycle:
         The case.
     speed : float
         ``U/(omega_h b)``.
-    status : str
+    status : CycleStatus
         ``"limit-cycle"``, ``"decaying"``, ``"unbounded"``, ``"not-settled"`` or ``"not-converged"``.
     message : str
         What was found, in words.
@@ -190,7 +193,7 @@ class LimitCycle:
 
     case: Case
     speed: float
-    status: str
+    status: CycleStatus
     message: str
     growth_rate: float
     settings: CycleSettings
@@ -284,6 +287,8 @@ class LimitCycle:
             coords=coords,
             attrs={
                 "analysis": "limit-cycle",
+                "status": str(self.status),
+                "message": self.message,
                 "result": json.dumps(scalars),
                 "case": json.dumps(self.case.to_dict()),
             },
@@ -428,7 +433,7 @@ def _cycle_result(
         # Newton closed onto the equilibrium (an orbit of any period): the motion decays
         return LimitCycle(
             **base,
-            status="decaying",
+            status=CycleStatus.DECAYING,
             measured_rate=growth,
             message=(
                 f"no limit cycle: the orbit closes only onto the equilibrium (amplitude of "
@@ -439,7 +444,7 @@ def _cycle_result(
     if multipliers is None and measures.return_residual > 10 * settings.settle_rtol:
         return LimitCycle(
             **base,
-            status="not-settled",
+            status=CycleStatus.NOT_SETTLED,
             message=(
                 f"the peaks settled to {settings.settle_rtol:g} per cycle but the orbit does not "
                 f"return to itself (return residual {measures.return_residual:.2e}): turn "
@@ -463,7 +468,7 @@ def _cycle_result(
     return LimitCycle(
         case=case,
         speed=speed,
-        status="limit-cycle",
+        status=CycleStatus.LIMIT_CYCLE,
         growth_rate=growth,
         settings=settings,
         message=f"limit cycle, {how}{stable}",
@@ -549,14 +554,14 @@ def limit_cycle(case: Case, *, speed: float, settings: CycleSettings | None = No
         if growth < 0:
             return LimitCycle(
                 **base,
-                status="decaying",
+                status=CycleStatus.DECAYING,
                 measured_rate=growth,
                 message=f"no limit cycle: the linear section decays at rate "
                 f"{growth:.6g} (below its flutter speed)",
             )
         return LimitCycle(
             **base,
-            status="unbounded",
+            status=CycleStatus.UNBOUNDED,
             measured_rate=growth,
             message=f"no limit cycle: the linear section grows without bound at "
             f"rate {growth:.6g} (above its flutter speed)",
@@ -579,14 +584,14 @@ def limit_cycle(case: Case, *, speed: float, settings: CycleSettings | None = No
         if run.status in (MAX_STEPS, STEP_TOO_SMALL):
             return LimitCycle(
                 **base,
-                status="not-settled",
+                status=CycleStatus.NOT_SETTLED,
                 message=f"the integration stopped at t = {elapsed + run.t[-1]:.6g}: {run.message}",
             )
         if run.status != SUCCESS:
             rate = _log_rate(times[-10:], heights[-10:])
             return LimitCycle(
                 **base,
-                status="unbounded",
+                status=CycleStatus.UNBOUNDED,
                 measured_rate=rate,
                 message=f"no limit cycle: {run.message} at t = "
                 f"{elapsed + run.t[-1]:.6g}; peaks grew at rate "
@@ -599,7 +604,7 @@ def limit_cycle(case: Case, *, speed: float, settings: CycleSettings | None = No
             rate = _log_rate(times[-10:], heights[-10:])
             return LimitCycle(
                 **base,
-                status="decaying",
+                status=CycleStatus.DECAYING,
                 measured_rate=rate,
                 message=f"no limit cycle: the motion decays (amplitude of "
                 f"{settings.signal} below {settings.decay_floor:g} by t = "
@@ -648,7 +653,7 @@ def limit_cycle(case: Case, *, speed: float, settings: CycleSettings | None = No
     if failed_shot is not None and last_change < settings.settle_rtol:
         return LimitCycle(
             **base,
-            status="not-converged",
+            status=CycleStatus.NOT_CONVERGED,
             message=(
                 f"the motion settled to {last_change:.1e} per cycle by t = {elapsed:.6g}, but "
                 f"shooting closed its orbit only to {failed_shot.residual:.2e}, not "
@@ -658,7 +663,7 @@ def limit_cycle(case: Case, *, speed: float, settings: CycleSettings | None = No
         )
     return LimitCycle(
         **base,
-        status="not-settled",
+        status=CycleStatus.NOT_SETTLED,
         message=f"the peaks of {settings.signal} still change by {last_change:.3g} "
         f"per cycle after t = {elapsed:.6g} (growth rate of the linearised "
         f"system {growth:.3g}); raise lco.max_time or loosen settle_rtol",

@@ -10,6 +10,8 @@ import numpy as np
 
 from aeroharvest import _display
 from aeroharvest.model import Case
+from aeroharvest.results import Outcome, scalar_dataset
+from aeroharvest.status import FlutterStatus
 from aeroharvest.validation import ParameterError, check_range
 
 
@@ -89,7 +91,7 @@ class FlutterSettings:
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class LinearFlutter:
+class LinearFlutter(Outcome):
     """Linear flutter (Hopf) and divergence speeds of a case.
 
     ``speed`` is ``U/(omega_h b)`` where the largest real part of an oscillatory mode of ``A(U)``
@@ -115,8 +117,8 @@ class LinearFlutter:
         Flutter frequency ``omega/omega_h``.
     divergence_speed : float or None
         First static divergence speed in the range, ``U/(omega_h b)``.
-    status : str
-        ``"flutter"``, ``"stable"`` or ``"unstable-at-start"``.
+    status : FlutterStatus
+        ``"flutter"``, ``"stable"`` or ``"unstable-at-start"`` (a string).
     message : str
         What was found, in words.
     critical_real_part : float or None
@@ -146,7 +148,7 @@ class LinearFlutter:
     speed: float | None
     frequency: float | None
     divergence_speed: float | None
-    status: str
+    status: FlutterStatus
     message: str
     critical_real_part: float | None
     settings: FlutterSettings = field(default_factory=FlutterSettings)
@@ -202,9 +204,7 @@ class LinearFlutter:
         xarray.Dataset
             One 0-d variable per scalar result; status, message, settings and case in the attributes.
         """
-        from aeroharvest.analysis.conversion import scalar_dataset
-
-        return scalar_dataset(self.to_dict(), self.status, self.message)
+        return scalar_dataset(self.to_dict(), self.status, self.message, "flutter")
 
     def to_pandas(self):
         """The scalar results as a ``pandas.Series``.

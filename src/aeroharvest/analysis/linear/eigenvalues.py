@@ -24,6 +24,8 @@ from scipy.optimize import linear_sum_assignment
 from aeroharvest import _display
 from aeroharvest.model import AeroelasticSystem, Case
 from aeroharvest.model.case import check_case
+from aeroharvest.results import Outcome
+from aeroharvest.status import EigenvalueStatus
 from aeroharvest.validation import ParameterError
 
 SHIFT = 1.0
@@ -108,7 +110,7 @@ def eigenvalues(case: Case, speed: float) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class EigenvalueSweep:
+class EigenvalueSweep(Outcome):
     """Eigenvalues of ``A(U)`` over speeds, tracked mode by mode (for root loci and V-g-f plots).
 
     ``eigenvalues[k, j]`` is mode ``j`` at ``speeds[k]``; modes are ordered at the first speed by
@@ -124,6 +126,10 @@ class EigenvalueSweep:
         ``eigenvalues[k, j]``, complex, of mode ``j`` at ``speeds[k]``, shape ``(k, n)``.
     method : str, optional
         How the eigenvalues were found: ``"state-matrix"`` (of ``A(U)``) or ``"p-k"``.
+    status : EigenvalueStatus, optional
+        ``"computed"``.
+    message : str, optional
+        What was computed, in words.
 
     See Also
     --------
@@ -144,6 +150,8 @@ class EigenvalueSweep:
     eigenvalues: np.ndarray
     #: How the eigenvalues were found: of ``A(U)``, or by the p-k method (frequency-domain models).
     method: str = "state-matrix"
+    status: EigenvalueStatus = EigenvalueStatus.COMPUTED
+    message: str = "the eigenvalues were computed at every speed"
 
     __repr__ = _display.text_repr
     _repr_html_ = _display.html_repr
@@ -154,7 +162,9 @@ class EigenvalueSweep:
             ("modes", self.eigenvalues.shape[1], ""),
             ("max_growth_rate", float(np.nanmax(self.growth_rate)), "Re s / ω_h"),
         ]
-        return _display.Summary("EigenvalueSweep", None, f"method: {self.method}", rows)
+        return _display.Summary(
+            "EigenvalueSweep", self.status, f"{self.message} (method: {self.method})", rows
+        )
 
     @property
     def frequency(self) -> np.ndarray:
@@ -210,10 +220,31 @@ class EigenvalueSweep:
             coords={"speed": self.speeds, "mode": np.arange(self.eigenvalues.shape[1])},
             attrs={
                 "analysis": "eigenvalues",
+                "status": str(self.status),
+                "message": self.message,
                 "case": json.dumps(self.case.to_dict()),
                 "method": self.method,
             },
         )
+
+    def to_dict(self) -> dict:
+        """Plain-data form.
+
+        Returns
+        -------
+        dict
+            Speeds, growth rates and frequencies (``[speed][mode]``), method, status, message and
+            the case.
+        """
+        return {
+            "speed": self.speeds.tolist(),
+            "growth_rate": self.growth_rate.tolist(),
+            "frequency": self.frequency.tolist(),
+            "method": self.method,
+            "status": self.status,
+            "message": self.message,
+            "case": self.case.to_dict(),
+        }
 
     def to_pandas(self):
         """The sweep as a ``pandas.DataFrame`` (through :meth:`to_xarray`).

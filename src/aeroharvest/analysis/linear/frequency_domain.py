@@ -43,6 +43,7 @@ from aeroharvest.analysis.linear.eigenvalues import (
 from aeroharvest.analysis.linear.state_space import state_space_flutter
 from aeroharvest.model import AeroelasticSystem, Case
 from aeroharvest.model.aerodynamics import TheodorsenAerodynamics, UnsteadyAerodynamics
+from aeroharvest.status import FlutterStatus
 
 #: Relative change of ``k`` at which the p-k iteration stops.
 PK_TOLERANCE = 1e-14
@@ -226,15 +227,15 @@ def _solve(
     if index < 0:
         status, message = (
             (
-                "unstable-at-start",
+                FlutterStatus.UNSTABLE_AT_START,
                 f"a mode's p-k growth rate is already >= 0 at the lowest speed {grid[0]:g}; "
-                "lower flutter.min_speed",
+                f"{FlutterStatus.UNSTABLE_AT_START.hint}",
             )
             if index == -2
             else (
-                "stable",
-                f"no mode's p-k growth rate crosses zero up to speed {grid[-1]:g}; raise "
-                "flutter.max_speed to look further",
+                FlutterStatus.STABLE,
+                f"no mode's p-k growth rate crosses zero up to speed {grid[-1]:g}; "
+                f"{FlutterStatus.STABLE.hint}",
             )
         )
         return LinearFlutter(
@@ -270,7 +271,7 @@ def _solve(
     return LinearFlutter(
         speed=float(speed),
         frequency=float(omega),
-        status="flutter",
+        status=FlutterStatus.FLUTTER,
         message=message,
         critical_real_part=float(check.real),
         characteristic_residual=float(abs(value) / scale) if scale else None,

@@ -48,6 +48,7 @@ from aeroharvest.analysis.linear.eigenvalues import (
 )
 from aeroharvest.model import AeroelasticSystem, Case
 from aeroharvest.model.impedance_stack import ImpedanceStack
+from aeroharvest.status import FlutterStatus
 
 
 def _newton_hopf(
@@ -346,15 +347,15 @@ def state_space_flutter(cases: list[Case], settings: FlutterSettings) -> list[Li
         if bracket[i] < 0:
             status, message = (
                 (
-                    "unstable-at-start",
+                    FlutterStatus.UNSTABLE_AT_START,
                     f"an oscillatory mode is already unstable at the lowest "
-                    f"speed {grid[0]:g}; lower flutter.min_speed",
+                    f"speed {grid[0]:g}; {FlutterStatus.UNSTABLE_AT_START.hint}",
                 )
                 if bracket[i] == -2
                 else (
-                    "stable",
+                    FlutterStatus.STABLE,
                     f"no oscillatory mode crosses to instability up to speed "
-                    f"{grid[-1]:g}; raise flutter.max_speed to look further",
+                    f"{grid[-1]:g}; {FlutterStatus.STABLE.hint}",
                 )
             )
             results.append(
@@ -379,7 +380,7 @@ def state_space_flutter(cases: list[Case], settings: FlutterSettings) -> list[Li
                 speed=float(speed[i]),
                 frequency=float(omega[i]),
                 divergence_speed=div,
-                status="flutter",
+                status=FlutterStatus.FLUTTER,
                 critical_real_part=float(check[i]),
                 settings=settings,
                 message=message,

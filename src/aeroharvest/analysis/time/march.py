@@ -27,6 +27,8 @@ from aeroharvest.analysis.time.starts import critical_perturbation, start_state
 from aeroharvest.integrators import IntegratorSettings
 from aeroharvest.model import AeroelasticSystem, Case
 from aeroharvest.model.case import check_case
+from aeroharvest.results import Outcome
+from aeroharvest.status import MarchStatus, RunStatus
 from aeroharvest.validation import ParameterError, check_range
 
 
@@ -78,7 +80,7 @@ class MarchSettings:
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class Hysteresis:
+class Hysteresis(Outcome):
     """The sweep of :func:`march`, up and down in speed.
 
     Parameters
@@ -90,12 +92,14 @@ class Hysteresis:
     up, down : numpy.ndarray
         The settled half peak-to-peak amplitude of ``h`` (semichords) at each speed, in the
         order of ``speeds`` (nan where a run was unbounded).
-    up_status, down_status : tuple of str
+    up_status, down_status : tuple of RunStatus
         The runs' statuses.
     settings : MarchSettings
         The settings used.
     message : str
         What was found, in words.
+    status : MarchStatus
+        ``"swept"`` (every run completed or passed the displacement bound) or ``"runs-failed"``.
 
     See Also
     --------
@@ -113,10 +117,11 @@ class Hysteresis:
     speeds: np.ndarray
     up: np.ndarray
     down: np.ndarray
-    up_status: tuple[str, ...]
-    down_status: tuple[str, ...]
+    up_status: tuple[RunStatus, ...]
+    down_status: tuple[RunStatus, ...]
     settings: MarchSettings
     message: str
+    status: MarchStatus = MarchStatus.SWEPT
 
     __repr__ = _display.text_repr
     _repr_html_ = _display.html_repr
@@ -127,7 +132,7 @@ class Hysteresis:
             ("max_up", float(np.nanmax(self.up, initial=np.nan)), "amplitude of h, semichords"),
             ("max_down", float(np.nanmax(self.down, initial=np.nan)), "amplitude of h, semichords"),
         ]
-        return _display.Summary("Hysteresis", None, self.message, rows)
+        return _display.Summary("Hysteresis", self.status, self.message, rows)
 
     def to_dict(self) -> dict:
         """Plain-data form (the CLI's JSON: ``speeds``, ``up``, ``down``).
@@ -145,6 +150,7 @@ class Hysteresis:
             "speeds": [float(u) for u in self.speeds],
             "up": {"amplitude_h": clean(self.up), "status": list(self.up_status)},
             "down": {"amplitude_h": clean(self.down), "status": list(self.down_status)},
+            "status": self.status,
             "message": self.message,
             "settings": asdict(self.settings),
             "case": self.case.to_dict(),
@@ -164,12 +170,16 @@ class Hysteresis:
             {
                 "up": ("speed", self.up),
                 "down": ("speed", self.down),
-                "up_status": ("speed", np.array(self.up_status, dtype=object)),
-                "down_status": ("speed", np.array(self.down_status, dtype=object)),
+                "up_status": ("speed", np.array([str(s) for s in self.up_status], dtype=object)),
+                "down_status": (
+                    "speed",
+                    np.array([str(s) for s in self.down_status], dtype=object),
+                ),
             },
             coords={"speed": self.speeds},
             attrs={
                 "analysis": "march",
+                "status": str(self.status),
                 "message": self.message,
                 "settings": json.dumps(asdict(self.settings), default=float),
                 "case": json.dumps(self.case.to_dict()),
@@ -237,7 +247,7 @@ def march(case: Case, speeds, settings: MarchSettings | None = None, progress=No
 
     def sweep(order, state):
         amplitudes = np.full(len(speeds), np.nan)
-        statuses = [""] * len(speeds)
+        statuses: list[RunStatus] = [RunStatus.COMPLETED] * len(speeds)
         nonlocal done
         for k in order:
             run = simulate(
@@ -263,6 +273,19 @@ def march(case: Case, speeds, settings: MarchSettings | None = None, progress=No
 
     up, up_status, state = sweep(range(len(speeds)), start)
     down, down_status, _ = sweep(range(len(speeds) - 1, -1, -1), state)
+    message = f"swept up {how}, then down from the last state"
+    answered = (RunStatus.COMPLETED, RunStatus.OUT_OF_BOUNDS)  # past the bound: unbounded
+    failed = [
+        (float(u), s)
+        for statuses in (up_status, down_status)  # both in the order of the speeds
+        for u, s in zip(speeds, statuses, strict=True)
+        if s not in answered
+    ]
+    status = MarchStatus.SWEPT
+    if failed:
+        status = MarchStatus.RUNS_FAILED
+        where = ", ".join(f"{s} at {u:.6g}" for u, s in failed[:5])
+        message += f"; {len(failed)} of {total} runs failed ({where}): {status.hint}"
     return Hysteresis(
         case=case,
         speeds=speeds,
@@ -271,5 +294,6 @@ def march(case: Case, speeds, settings: MarchSettings | None = None, progress=No
         up_status=tuple(up_status),
         down_status=tuple(down_status),
         settings=settings,
-        message=f"swept up {how}, then down from the last state",
+        message=message,
+        status=status,
     )

@@ -33,7 +33,8 @@ from aeroharvest.integrators import IntegratorSettings
 from aeroharvest.integrators.driver import steps_for
 from aeroharvest.model import Case
 from aeroharvest.model.case import check_case
-from aeroharvest.status import OUT_OF_BOUNDS
+from aeroharvest.results import Outcome, scalar_dataset
+from aeroharvest.status import RunStatus, SearchStatus
 from aeroharvest.validation import ParameterError, check_range
 
 
@@ -117,11 +118,13 @@ class Evaluation:
         grew past it: softening, divergence, or an escape from the basin of the equilibrium)
         counts as growing, ``D = +inf``, in the bisection on the sign of ``D``; any other
         failure (fewer than two peaks, a numerical failure) leaves the sign unknown, ``D = nan``."""
-        return cls(speed, np.inf, np.inf if status == OUT_OF_BOUNDS else np.nan, np.nan, status)
+        return cls(
+            speed, np.inf, np.inf if status == RunStatus.OUT_OF_BOUNDS else np.nan, np.nan, status
+        )
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class NonlinearFlutter:
+class NonlinearFlutter(Outcome):
     """Result of :func:`nonlinear_flutter_search`.
 
     ``speed`` is the paper's nonlinear flutter speed (first speed where ``f <= 0``, to
@@ -136,8 +139,8 @@ class NonlinearFlutter:
         The paper's nonlinear flutter speed, ``U/(omega_h b)``; None if not found.
     hopf_speed : float or None
         The linear flutter (Hopf) speed of the same case.
-    status : str
-        ``"found"``, ``"not-found"``, ``"runs-failed"`` or why not.
+    status : SearchStatus
+        ``"found"``, ``"not-found"``, ``"fired-at-start"`` or ``"runs-failed"``.
     message : str
         What was found, in words.
     settings : SearchSettings
@@ -163,7 +166,7 @@ class NonlinearFlutter:
     case: Case
     speed: float | None
     hopf_speed: float | None
-    status: str
+    status: SearchStatus
     message: str
     settings: SearchSettings
     evaluations: tuple[Evaluation, ...] = field(default_factory=tuple)
@@ -226,9 +229,7 @@ class NonlinearFlutter:
         xarray.Dataset
             One 0-d variable per scalar result; status, message and settings in the attributes.
         """
-        from aeroharvest.analysis.conversion import scalar_dataset
-
-        return scalar_dataset(self.to_dict(), self.status, self.message)
+        return scalar_dataset(self.to_dict(), self.status, self.message, "search")
 
     def to_pandas(self):
         """The scalar results as a ``pandas.Series``.
@@ -322,12 +323,12 @@ def nonlinear_flutter_search(
 _FAILED_RUN = {"fewer than two peaks": "had fewer than two peaks"}
 #: What to change when every run failed, by the status of the runs.
 _WHAT_TO_CHANGE = {
-    "out-of-bounds": "the motion passes the displacement bound (softening, or past divergence): "
+    RunStatus.OUT_OF_BOUNDS: "the motion passes the displacement bound (softening, or past divergence): "
     "lower search.max_speed or search.start_speed",
-    "non-finite": "the motion blew up: lower search.max_speed or the step",
+    RunStatus.NON_FINITE: "the motion blew up: lower search.max_speed or the step",
     "fewer than two peaks": "raise search.t_end",
-    "max-steps": "raise the integrator's max_steps or loosen its tolerance",
-    "step-too-small": "the problem is stiff or blows up: try another method or lower max_speed",
+    RunStatus.MAX_STEPS: RunStatus.MAX_STEPS.hint,
+    RunStatus.STEP_TOO_SMALL: "the problem is stiff or blows up: try another method or lower max_speed",
 }
 
 
@@ -345,7 +346,7 @@ def search_result(
     found, status, message = outcome
     failed: dict[str, list[float]] = {}
     for e in evaluations:
-        if e.status != "completed":
+        if e.status != RunStatus.COMPLETED:
             failed.setdefault(e.status, []).append(e.speed)
     if failed:
         total = len(evaluations)
@@ -360,13 +361,18 @@ def search_result(
             parts.append(f"{count} {_FAILED_RUN.get(name, 'ended ' + name)} (speed {where})")
         counted = ", ".join(parts)
         if sum(len(v) for v in failed.values()) == total:
-            status = "runs-failed"
+            status = SearchStatus.RUNS_FAILED
             hints = "; ".join(_WHAT_TO_CHANGE[n] for n in failed if n in _WHAT_TO_CHANGE)
             message = f"no run gave the criterion of Eq. (5): {counted}"
             message += f"; {hints}" if hints else ""
         else:
             message = f"{message}; {counted}"
-            if found is not None and hopf is not None and found < hopf and OUT_OF_BOUNDS in failed:
+            if (
+                found is not None
+                and hopf is not None
+                and found < hopf
+                and RunStatus.OUT_OF_BOUNDS in failed
+            ):
                 message += (
                     f"; below the Hopf speed {hopf:.8g} the start escapes past the bound: it lies "
                     "outside the equilibrium's basin, bounded by an unstable cycle (subcritical "
@@ -391,9 +397,9 @@ def search_steps(settings: SearchSettings) -> Generator[float, Evaluation, tuple
     if first.objective <= 0:
         return (
             None,
-            "fired-at-start",
+            SearchStatus.FIRED_AT_START,
             f"the criterion already holds at the start speed {settings.start_speed:g}; "
-            "lower search.start_speed or search.tolerance, or raise search.t_end",
+            f"{SearchStatus.FIRED_AT_START.hint}",
         )
     low = first
     high = None
@@ -427,7 +433,7 @@ def search_steps(settings: SearchSettings) -> Generator[float, Evaluation, tuple
     if high is None:
         return (
             None,
-            "not-found",
+            SearchStatus.NOT_FOUND,
             f"the criterion never held up to search.max_speed = {settings.max_speed:g}",
         )
     while high.speed - low.speed > settings.speed_tol:
@@ -438,7 +444,7 @@ def search_steps(settings: SearchSettings) -> Generator[float, Evaluation, tuple
             low = mid
     return (
         high.speed,
-        "found",
+        SearchStatus.FOUND,
         f"|D| <= E first at {high.speed:.8g} (bracket width {high.speed - low.speed:.1e})",
     )
 
@@ -477,7 +483,7 @@ def _evaluate_batch(pairs: list[tuple[Case, float]], settings: SearchSettings) -
     out = []
     for k, (_, speed) in enumerate(pairs):
         status = STATUS_NAMES[int(result.status[k])]
-        if status != "completed":
+        if status != RunStatus.COMPLETED:
             out.append(Evaluation.failed(speed, status))
         elif result.peak_count[k] < 2:
             out.append(Evaluation.failed(speed, "fewer than two peaks"))

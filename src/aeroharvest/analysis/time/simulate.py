@@ -10,14 +10,17 @@ import numpy as np
 from aeroharvest import _display
 from aeroharvest.integrators import IntegratorSettings, Trajectory, integrate, kernels
 from aeroharvest.model import AeroelasticSystem, Case
+from aeroharvest.results import Outcome
+from aeroharvest.status import RunStatus
 from aeroharvest.validation import ParameterError, check_range
 
+#: The status of a run by the compiled kernels' status code.
 STATUS_NAMES = {
-    kernels.SUCCESS: "completed",
-    kernels.NON_FINITE: "non-finite",
-    kernels.OUT_OF_BOUNDS: "out-of-bounds",
-    kernels.MAX_STEPS: "max-steps",
-    kernels.STEP_TOO_SMALL: "step-too-small",
+    kernels.SUCCESS: RunStatus.COMPLETED,
+    kernels.NON_FINITE: RunStatus.NON_FINITE,
+    kernels.OUT_OF_BOUNDS: RunStatus.OUT_OF_BOUNDS,
+    kernels.MAX_STEPS: RunStatus.MAX_STEPS,
+    kernels.STEP_TOO_SMALL: RunStatus.STEP_TOO_SMALL,
 }
 
 #: Default bound on |h| (semichords) and |alpha| (rad): past it the motion is taken as unbounded.
@@ -40,7 +43,7 @@ def state_bounds(case: Case, displacement_bound: float = DISPLACEMENT_BOUND) -> 
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class TimeHistory:
+class TimeHistory(Outcome):
     """A simulated time history: ``t``, ``y`` (times x states) with ``labels``, and its status.
 
     ``status`` is ``"completed"`` or why the run stopped early (``"non-finite"``,
@@ -61,7 +64,7 @@ class TimeHistory:
         States at the samples, shape ``(m, n)``, columns in the order of ``labels``.
     labels : tuple of str
         State labels (``h`` in semichords, ``alpha`` in radians, their rates, lag states, ``v``).
-    status : str
+    status : RunStatus
         ``"completed"``, or why the run stopped early.
     message : str
         The status in words.
@@ -91,7 +94,7 @@ class TimeHistory:
     t: np.ndarray
     y: np.ndarray
     labels: tuple[str, ...]
-    status: str
+    status: RunStatus
     message: str
     method: str
     settings: dict = field(default_factory=dict)
@@ -145,16 +148,25 @@ class TimeHistory:
         except ValueError:
             raise KeyError(f"no state {label!r}; states are {', '.join(self.labels)}") from None
 
-    @property
-    def success(self) -> bool:
-        """Whether the run reached ``t_end``.
+    def to_dict(self) -> dict:
+        """Plain-data form: the run's summary (the history itself is in :meth:`to_xarray`).
 
         Returns
         -------
-        bool
-            True if the status is ``completed``.
+        dict
+            Status, message, speed, method, samples, end time, final state, settings and case.
         """
-        return self.status == "completed"
+        return {
+            "status": self.status,
+            "message": self.message,
+            "speed": self.speed,
+            "method": self.method,
+            "samples": len(self.t),
+            "t_end": float(self.t[-1]) if len(self.t) else None,
+            "final_state": dict(zip(self.labels, self.y[-1].tolist(), strict=True)),
+            "settings": dict(self.settings),
+            "case": self.case.to_dict(),
+        }
 
     def to_xarray(self):
         """The history as an ``xarray.Dataset``: one variable per state over ``time``.
