@@ -281,8 +281,8 @@ def test_the_branch_powers_load_rows_from_their_speed_expansion_equal_the_loads(
     case = with_overrides(ah.load_case(name), overrides)
     family = CaseFamily(ParameterAxis(case), 1e3)
     for speed in (0.37, 2.1, 9.3):
-        expanded = family._load_rows(speed)
-        direct = family._load_rows_at(case, speed)
+        expanded = family.load_rows(speed)
+        direct = family.moments.load_rows(case, speed)
         for got, want in zip(expanded, direct, strict=True):
             assert np.max(np.abs(got - want)) <= 1e-14 * np.max(np.abs(want))
 
@@ -456,3 +456,25 @@ def test_branch_refuses_a_speed_that_is_not_positive_naming_the_flag(args, flag)
     result = run("branch", "seed-quasi-steady", *args)
     assert result.exit_code == 2
     assert result.output.startswith(f"error: {flag} = ") and len(result.output.splitlines()) == 1
+
+
+def test_lco_closes_its_orbit_with_the_branch_s_shooting_engine():
+    # one engine: with the branch's discretisation (4 segments of 60 Tsit5 steps), lco closes
+    # the same discrete orbit as the branch's user point, with the same exact multipliers. The
+    # two start the period at other phases (lco at the peak of h), so the step grids differ and
+    # the measures (extremes and means on each step's cubic Hermite interpolant) agree to their
+    # discretisation error at 240 steps, about 1.5e-9 (the convergence test of test_limit_cycle)
+    case = ah.load_case("seed-quasi-steady")
+    branch = ah.continue_cycles(case, stop=2.1, at=[2.05])
+    (point,) = [p for p in branch.points if p.label == "user"]
+    settings = ah.CycleSettings(segments=4, steps_per_cycle=240, tableau="tsit5")
+    cycle = ah.limit_cycle(case, speed=2.05, settings=settings)
+    assert cycle.status == "limit-cycle"
+    assert cycle.period == pytest.approx(point.period, rel=1e-11)
+    for label in case.state_labels:
+        assert cycle.amplitude[label] == pytest.approx(point.amplitude[label], rel=1e-8)
+    for name in point.power:
+        assert cycle.power[name] == pytest.approx(point.power[name], rel=1e-8)
+    assert abs(cycle.energy_residual) < 1e-10 and abs(point.energy_residual) < 1e-10
+    # the trivial multiplier (nearest +1) first, then the others by modulus, as the branch's
+    np.testing.assert_allclose(cycle.floquet_multipliers, point.multipliers, atol=1e-9)

@@ -8,7 +8,7 @@ from html.parser import HTMLParser
 import pytest
 
 import aeroharvest as ah
-from aeroharvest import _display
+from aeroharvest import display
 
 CASE = "seed-quasi-steady"
 
@@ -95,7 +95,7 @@ def test_html_has_status_numbers_and_message(kind):
     if status is not None:
         assert status in text
     for number in numbers:
-        assert _display.format_value(number) in text
+        assert display.format_value(number) in text
     assert result._summary().message[:40] in text
 
 
@@ -107,7 +107,7 @@ def test_repr_is_one_line_with_the_numbers(kind):
     if status is not None:
         assert f"status={status!r}" in text
     for number in numbers:
-        assert _display.format_value(number) in text
+        assert display.format_value(number) in text
 
 
 def test_text_is_escaped():
@@ -115,9 +115,9 @@ def test_text_is_escaped():
         message = "<script>alert(1)</script> & more"
 
         def _summary(self):
-            return _display.Summary("Kind<>", "a<b", self.message, [("x<y", 1.5, "m&s")])
+            return display.Summary("Kind<>", "a<b", self.message, [("x<y", 1.5, "m&s")])
 
-    markup = _display.html_repr(Result())
+    markup = display.html_repr(Result())
     assert "<script>" not in markup and "&lt;script&gt;" in markup
     text = _text_of(markup)
     assert "a<b" in text and "x<y" in text and "m&s" in text and "Kind<>" in text
@@ -128,4 +128,4 @@ def test_text_is_escaped():
     [(None, "—"), (2.0167412345, "2.01674"), (3, "3"), (True, "True"), ({"h": 0.5}, "h = 0.5")],
 )
 def test_format_value(value, text):
-    assert _display.format_value(value) == text
+    assert display.format_value(value) == text

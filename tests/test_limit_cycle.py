@@ -67,40 +67,55 @@ def test_cycle_returns_to_itself_and_balances_energy(seed_qs):
     assert np.max(np.abs(later.y[-1] - y0) / scale) < 1e-7
 
 
-@pytest.mark.parametrize(
-    "method,values", [("rk4", (0.1, 0.05, 0.025)), ("rkf45", (1e-6, 1e-8, 1e-10))]
-)
-def test_amplitudes_and_powers_converge_and_agree_with_dop853(seed_qs, method, values):
-    reference = limit_cycle(
-        seed_qs,
-        speed=2.1,
-        settings=CycleSettings(
-            integrator=IntegratorSettings(method="scipy-dop853", rtol=1e-12, atol=1e-14)
-        ),
-    )
+@pytest.mark.parametrize("tableau,steps", [("rk4", (64, 128, 256)), ("tsit5", (32, 64, 128))])
+def test_amplitudes_and_powers_converge_in_the_shooting_steps_to_the_independent_cycle(
+    seed_qs, tableau, steps
+):
+    # the orbit is closed and measured on the shooting's fixed steps: the error falls at least
+    # 16-fold per halving of the step (RK4 is of order 4; so is the cubic Hermite interpolant
+    # the extremes and the quadrature of the means are taken on, which bounds Tsit5's)
+    (expected,) = [
+        c
+        for c in INDEPENDENT["cases"]
+        if c["preset"] == "seed-quasi-steady" and c["harvester"] and c["speed"] == 2.1
+    ]
     errors = []
-    for value in values:
-        # steps_per_cycle = 64 lets the tolerance, not the step limit, set the adaptive error
-        if method == "rk4":
-            settings = CycleSettings(integrator=IntegratorSettings(dt=value))
-        else:
-            integrator = IntegratorSettings(method=method, rtol=value, atol=value * 1e-2)
-            settings = CycleSettings(integrator=integrator, steps_per_cycle=64)
+    for count in steps:
+        settings = CycleSettings(tableau=tableau, steps_per_cycle=count)
         result = limit_cycle(seed_qs, speed=2.1, settings=settings)
         assert result.status == "limit-cycle"
         errors.append(
             max(
-                abs(result.amplitude["h"] / reference.amplitude["h"] - 1),
-                abs(result.power["P_e"] / reference.power["P_e"] - 1),
-                abs(result.power["P_alpha"] / reference.power["P_alpha"] - 1),
+                abs(result.period / expected["period"] - 1),
+                abs(result.amplitude["h"] / expected["amplitude"]["h"] - 1),
+                abs(result.power["P_e"] / expected["power"]["P_e"] - 1),
+                abs(result.power["P_alpha"] / expected["power"]["P_alpha"] - 1),
             )
         )
-    assert errors[0] > errors[1] > errors[2]
-    # finest: RK4 at dt = 0.025, RKF45 at rtol = 1e-10 (its global error is ~100 rtol)
-    assert errors[2] < (1e-8 if method == "rk4" else 1e-7)
-    if method == "rk4":  # halving dt: the error falls at least 16-fold (order >= 4)
-        assert errors[0] / errors[1] > 0.7 * 16
-        assert errors[1] / errors[2] > 0.7 * 16
+    assert errors[0] / errors[1] > 0.7 * 16 and errors[1] / errors[2] > 0.7 * 16
+    assert errors[2] < 1e-7
+
+
+@pytest.mark.parametrize("method", ["rk4", "tsit5", "dop853", "scipy-dop853"])
+def test_the_settling_method_does_not_change_the_closed_cycle(seed_qs, method):
+    # the settling run only brings the motion near the cycle; shooting closes the same orbit
+    reference = limit_cycle(seed_qs, speed=2.1)  # settled with RKF45
+    integrator = IntegratorSettings(method=method) if method != "rk4" else IntegratorSettings()
+    result = limit_cycle(seed_qs, speed=2.1, settings=CycleSettings(integrator=integrator))
+    assert result.status == "limit-cycle"
+    assert result.period == pytest.approx(reference.period, rel=1e-11)
+    for label, value in reference.amplitude.items():
+        assert result.amplitude[label] == pytest.approx(value, rel=1e-9)
+    for name, value in reference.power.items():
+        assert result.power[name] == pytest.approx(value, rel=1e-9)
+    # the same multipliers, the trivial one (nearest +1) first
+    assert result.floquet_multipliers[0] == pytest.approx(1.0, abs=1e-9)
+    np.testing.assert_allclose(
+        np.sort(np.abs(result.floquet_multipliers)),
+        np.sort(np.abs(reference.floquet_multipliers)),
+        rtol=1e-7,
+        atol=1e-9,
+    )
 
 
 def test_linear_section_decays_below_and_grows_above_flutter(seed_qs):

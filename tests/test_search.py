@@ -221,3 +221,26 @@ def test_the_command_line_exits_4_when_every_run_failed():
     assert result.exit_code == 4, result.output
     data = json.loads(result.stdout)
     assert data["status"] == "runs-failed" and "ended out-of-bounds" in data["message"]
+
+
+def test_a_dense_output_run_gives_its_peaks_on_its_own_interpolant(seed_qs):
+    # DOP853's steps are far longer than a cubic Hermite bridges: Eq. (5)'s D is taken on the
+    # method's own 7th-order interpolant (issue 16), checked against a far finer run
+    from aeroharvest import simulate
+    from aeroharvest.analysis.time.peaks import peaks, peaks_of
+    from aeroharvest.analysis.time.search import peak_objective
+    from aeroharvest.integrators import IntegratorSettings
+
+    settings = SearchSettings(t_end=200.0, integrator=IntegratorSettings(method="dop853"))
+    found = peak_objective(seed_qs, 2.1, settings)
+    run = simulate(seed_qs, speed=2.1, t_end=200.0, method="dop853")
+    dense = peaks_of(run, "h").values
+    assert (found.last_peak, found.difference) == (dense[-1], dense[-1] - dense[-2])
+    fine = simulate(
+        seed_qs, speed=2.1, t_end=200.0, method="scipy-dop853", rtol=1e-13, atol=1e-15,
+        max_step=0.005,
+    )  # fmt: skip
+    reference = peaks(fine.t, fine["h"], fine.derivative[:, 0]).values
+    hermite = peaks(run.t, run["h"], run.derivative[:, 0]).values
+    assert np.max(np.abs(dense - reference)) < 1e-10
+    assert np.max(np.abs(hermite - reference)) > 1e3 * np.max(np.abs(dense - reference))

@@ -28,7 +28,7 @@ from aeroharvest.analysis.bifurcation.boundary import HopfBoundary
 from aeroharvest.analysis.bifurcation.branch import ContinuationSettings, CycleBranch
 from aeroharvest.analysis.bifurcation.hopf import HopfPoint
 from aeroharvest.analysis.cycles import limit_cycle as _limit_cycle
-from aeroharvest.analysis.cycles.limit_cycle import CycleSettings, LimitCycle
+from aeroharvest.analysis.cycles.common import CycleSettings, LimitCycle
 from aeroharvest.analysis.linear import dispatch as _linear
 from aeroharvest.analysis.linear import eigenvalues as _eigenvalues
 from aeroharvest.analysis.linear.common import FlutterSettings, LinearFlutter

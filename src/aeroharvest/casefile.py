@@ -308,18 +308,28 @@ def with_overrides(
     for assignment in assignments:
         if "=" not in assignment or "." not in assignment.split("=", 1)[0]:
             raise ParameterError(
-                f"--set {assignment!r}: write section.key=value, e.g. harvester.kappa=8e-6"
+                f"assignment {assignment!r}: write section.key=value, e.g. harvester.kappa=8e-6",
+                field="assignment",
+                value=assignment,
+                allowed="section.key=value",
             )
         target, raw = assignment.split("=", 1)
         section, key = split_key(target)
         if section not in SCHEMA:
             raise ParameterError(
-                f"--set {assignment!r}: unknown section {section!r}; allowed are {', '.join(SCHEMA)}"
+                f"assignment {assignment!r}: unknown section {section!r}; allowed are "
+                f"{', '.join(SCHEMA)}",
+                field="assignment",
+                value=assignment,
+                allowed=tuple(SCHEMA),
             )
         if key not in SCHEMA[section]:
             raise ParameterError(
-                f"--set {assignment!r}: unknown key {section}.{key}; allowed keys in [{section}] "
-                f"are {', '.join(SCHEMA[section])}"
+                f"assignment {assignment!r}: unknown key {section}.{key}; allowed keys in "
+                f"[{section}] are {', '.join(SCHEMA[section])}",
+                field="assignment",
+                value=assignment,
+                allowed=tuple(SCHEMA[section]),
             )
         values[f"{section}.{key}"] = parse_value(raw.strip())
     return with_values(case, values, drop_harvester=drop_harvester)

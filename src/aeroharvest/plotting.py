@@ -398,7 +398,7 @@ def _point_label(value) -> str:
 
 def _save(fig, path: str | Path) -> Path:
     """Write the figure whole or not at all (a temporary file renamed into place)."""
-    from aeroharvest.storage import _atomic_target, _publish
+    from aeroharvest.storage import atomic_target, publish
 
     path = Path(path)
     fig.tight_layout()
@@ -408,10 +408,10 @@ def _save(fig, path: str | Path) -> Path:
             f"cannot write a figure as {path.suffix!r}: use one of "
             f"{', '.join('.' + k for k in sorted(fig.canvas.get_supported_filetypes()))}"
         )
-    temporary = _atomic_target(path)
+    temporary = atomic_target(path)
     try:
         fig.savefig(temporary, dpi=110, format=kind)
-        _publish(temporary, path)
+        publish(temporary, path)
     finally:
         if temporary.exists():
             temporary.unlink()

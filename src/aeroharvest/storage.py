@@ -27,14 +27,14 @@ def _umask() -> int:
     return mask
 
 
-def _atomic_target(path: Path):
+def atomic_target(path: Path):
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".part")
     os.close(handle)
     return Path(temporary)
 
 
-def _publish(temporary: Path, path: Path) -> None:
+def publish(temporary: Path, path: Path) -> None:
     """Give ``temporary`` a new file's usual permissions and rename it to ``path`` atomically."""
     os.chmod(temporary, 0o666 & ~_umask())
     os.replace(temporary, path)
@@ -43,10 +43,10 @@ def _publish(temporary: Path, path: Path) -> None:
 def write_dataset(dataset, path: str | Path) -> Path:
     """Write an ``xarray.Dataset`` to NetCDF atomically (a temporary file renamed into place)."""
     path = Path(path)
-    temporary = _atomic_target(path)
+    temporary = atomic_target(path)
     try:
         dataset.to_netcdf(temporary)
-        _publish(temporary, path)
+        publish(temporary, path)
     finally:
         if temporary.exists():
             temporary.unlink()
@@ -56,10 +56,10 @@ def write_dataset(dataset, path: str | Path) -> Path:
 def write_json(data, path: str | Path) -> Path:
     """Write ``data`` as JSON atomically."""
     path = Path(path)
-    temporary = _atomic_target(path)
+    temporary = atomic_target(path)
     try:
         temporary.write_text(json.dumps(data, sort_keys=True))
-        _publish(temporary, path)
+        publish(temporary, path)
     finally:
         if temporary.exists():
             temporary.unlink()
@@ -71,7 +71,7 @@ def write_time_history(history, path: str | Path) -> Path:
     path = Path(path)
     if path.suffix == ".nc":
         return write_dataset(history.to_xarray(), path)
-    temporary = _atomic_target(path)
+    temporary = atomic_target(path)
     try:
         header = "t," + ",".join(history.labels)
         np.savetxt(
@@ -82,7 +82,7 @@ def write_time_history(history, path: str | Path) -> Path:
             comments="",
             fmt="%.17g",
         )
-        _publish(temporary, path)
+        publish(temporary, path)
     finally:
         if temporary.exists():
             temporary.unlink()

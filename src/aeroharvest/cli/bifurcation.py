@@ -102,7 +102,8 @@ def branch(
     from tqdm import tqdm
 
     from aeroharvest.analysis.bifurcation.case_branch import continue_cycles
-    from aeroharvest.analysis.cycles.limit_cycle import LimitCycle, limit_cycle
+    from aeroharvest.analysis.cycles.common import LimitCycle
+    from aeroharvest.analysis.cycles.limit_cycle import limit_cycle
     from aeroharvest.storage import write_dataset
 
     resolved = resolve_case(case, assignments, no_harvester)

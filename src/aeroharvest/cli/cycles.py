@@ -52,7 +52,8 @@ def lco(
     case, assignments, no_harvester, speed, method, dt, rtol, atol, max_time, out, force, as_json
 ) -> None:
     """Limit cycle at one speed: period, amplitudes, mean powers per cycle, energy balance."""
-    from aeroharvest.analysis.cycles.limit_cycle import CycleSettings, limit_cycle
+    from aeroharvest.analysis.cycles.common import CycleSettings
+    from aeroharvest.analysis.cycles.limit_cycle import limit_cycle
     from aeroharvest.integrators import IntegratorSettings
     from aeroharvest.storage import write_dataset
 

@@ -52,7 +52,14 @@ FLAGS: dict[str, dict[str, str]] = {
         "lco.max_time": "--max-time",
     },
     "march": {"dt": "--dt", "march.settle_time": "--settle", "march.window": "--window"},
-    "branch": {"stop": "--to", "at": "--at", "max_points": "--max-points"},
+    "branch": {
+        "stop": "--to",
+        "at": "--at",
+        "max_points": "--max-points",
+        "speed": "--speed",
+        "range": "--hopf-range",
+    },
+    "hopf": {"speed": "--speed", "range": "--range"},
     "eigenvalues": {"speed": "--speeds"},
     "sweep_command": {
         "store": "--out",
@@ -63,6 +70,9 @@ FLAGS: dict[str, dict[str, str]] = {
     "reproduce": {"workers": "--workers"},
 }
 
+
+#: For every command: the fields that stand for the same flag everywhere.
+COMMON_FLAGS = {"assignment": "--set"}
 
 #: In a sweep, a quantity's settings come from --setting KEY=VALUE.
 SETTING_FIELD = re.compile(r"(?<![\w.\-])(?:flutter|search|lco|response)\.(\w+)")
@@ -93,7 +103,7 @@ def user_errors(command):
     def wrapper(*args, **kwargs):
         from aeroharvest.processes import Interrupted
 
-        flags = FLAGS.get(command.__name__, {})
+        flags = COMMON_FLAGS | FLAGS.get(command.__name__, {})
         stop = stop_at_once() if command.__name__ in SINGLE_RUNS else contextlib.nullcontext()
         try:
             with warnings.catch_warnings(), stop:
@@ -105,6 +115,9 @@ def user_errors(command):
                 return command(*args, **kwargs)
         except ParameterError as exc:
             message = name_flags(str(exc), flags)
+            flag = flags.get(exc.field or "")
+            if flag is not None and flag not in message:  # the field the user gave by a flag
+                message = f"{message} ({flag})"
             if command.__name__ == "sweep_command":
                 message = SETTING_FIELD.sub(r"--setting \1", message)
             fail(message)

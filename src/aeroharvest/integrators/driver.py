@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from aeroharvest import _display
+from aeroharvest import display
 from aeroharvest.integrators import codegen, kernels
 from aeroharvest.integrators.settings import ADAPTIVE, DEFAULT_MAX_STEPS, IntegratorSettings
 from aeroharvest.integrators.step_stability import check_adaptive, check_fixed_step
@@ -55,18 +55,18 @@ class Trajectory:
     field: VectorField | None = None
     derivative_samples: np.ndarray | None = None
 
-    __repr__ = _display.text_repr
-    _repr_html_ = _display.html_repr
+    __repr__ = display.text_repr
+    _repr_html_ = display.html_repr
 
-    def _summary(self) -> _display.Summary:
+    def _summary(self) -> display.Summary:
         rows = [
             ("method", self.method, ""),
             ("samples", len(self.t), ""),
-            ("t_end", float(self.t[-1]) if len(self.t) else None, _display.TIME),
+            ("t_end", float(self.t[-1]) if len(self.t) else None, display.TIME),
             ("steps", self.steps, ""),
             ("rejected_steps", self.rejected_steps, ""),
         ]
-        return _display.Summary(
+        return display.Summary(
             "Trajectory", "completed" if self.success else f"code {self.status}", self.message, rows
         )
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from aeroharvest import _display
+from aeroharvest import display
 from aeroharvest.analysis.bifurcation.hopf import HopfPoint, hopf
 from aeroharvest.model import Case
 from aeroharvest.model.case import check_case
@@ -98,17 +98,17 @@ class HopfBoundary(Outcome):
     message: str
     status: BoundaryStatus = BoundaryStatus.TRACED
 
-    __repr__ = _display.text_repr
-    _repr_html_ = _display.html_repr
+    __repr__ = display.text_repr
+    _repr_html_ = display.html_repr
 
-    def _summary(self) -> _display.Summary:
+    def _summary(self) -> display.Summary:
         rows = [
             ("parameter", self.parameter, ""),
             ("first", self.first, ""),
             ("points", len(self.points), ""),
             ("bautin", ", ".join(f"{p.value:.6g}" for p in self.bautin) or None, self.parameter),
         ]
-        return _display.Summary("HopfBoundary", self.status, self.message, rows)
+        return display.Summary("HopfBoundary", self.status, self.message, rows)
 
     def to_dict(self) -> dict:
         """Plain-data form (the CLI's JSON).

@@ -10,7 +10,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from aeroharvest import _display
+from aeroharvest import display
 from aeroharvest.analysis.bifurcation.hopf import HopfPoint
 from aeroharvest.integrators.tableaus import TABLEAUS
 from aeroharvest.model import Case
@@ -211,12 +211,12 @@ class CycleBranch(Outcome):
     settings: ContinuationSettings
     linear_flutter_speed: float | None = None
 
-    __repr__ = _display.text_repr
-    _repr_html_ = _display.html_repr
+    __repr__ = display.text_repr
+    _repr_html_ = display.html_repr
 
-    def _summary(self) -> _display.Summary:
+    def _summary(self) -> display.Summary:
         values = self.values()
-        unit = _display.SPEED if self.parameter == "speed" else ""
+        unit = display.SPEED if self.parameter == "speed" else ""
         rows = [
             ("parameter", self.parameter, ""),
             ("points", len(self.points), "cycles"),
@@ -227,9 +227,9 @@ class CycleBranch(Outcome):
                 ", ".join(f"{b.type} at {b.point.value:.6g}" for b in self.bifurcations) or None,
                 unit,
             ),
-            ("linear_flutter_speed", self.linear_flutter_speed, _display.SPEED),
+            ("linear_flutter_speed", self.linear_flutter_speed, display.SPEED),
         ]
-        return _display.Summary("CycleBranch", self.status, self.message, rows)
+        return display.Summary("CycleBranch", self.status, self.message, rows)
 
     def values(self) -> np.ndarray:
         """The parameter along the branch.

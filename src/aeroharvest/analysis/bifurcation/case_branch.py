@@ -14,7 +14,7 @@ from aeroharvest.analysis.bifurcation.branch import BranchPoint, ContinuationSet
 from aeroharvest.analysis.bifurcation.continuation import continue_family
 from aeroharvest.analysis.bifurcation.families import CaseFamily, ParameterAxis
 from aeroharvest.analysis.bifurcation.hopf import HopfPoint, hopf, hopf_of_flutter
-from aeroharvest.analysis.cycles.limit_cycle import LimitCycle
+from aeroharvest.analysis.cycles.common import LimitCycle
 from aeroharvest.analysis.linear.dispatch import linear_flutter
 from aeroharvest.integrators.driver import flow
 from aeroharvest.model import Case

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from aeroharvest.analysis.cycles.measures import moment_measures
+from aeroharvest.analysis.cycles.measures import CaseMoments, moment_measures
 from aeroharvest.analysis.time.simulate import state_bounds
 from aeroharvest.integrators import VectorField
 from aeroharvest.model import AeroelasticSystem, Case
@@ -41,7 +41,7 @@ class ParameterAxis:
         if self.key == "speed":
             if self.speed is not None:
                 raise ParameterError(
-                    "speed is the continuation parameter here: do not also fix it (--speed)"
+                    "speed is the parameter here: do not also fix it", field="speed"
                 )
             return
         section, name = split_key(self.key)
@@ -52,8 +52,8 @@ class ParameterAxis:
             )
         if self.speed is None:
             raise ParameterError(
-                f"parameter {self.key!r} needs a fixed speed (--speed): only the speed is free "
-                "by default"
+                f"parameter {self.key!r} needs a fixed speed: only the speed is free by default",
+                field="speed",
             )
         object.__setattr__(self, "speed", check_range("speed", self.speed, at_least=0.0))
 
@@ -125,18 +125,14 @@ class ParameterAxis:
 
 class CaseFamily:
     """A case with one parameter free (a :class:`ParameterAxis`): its fields, and the measures
-    ``lco`` reports (amplitudes, Eq. (4) powers, energy balance)."""
+    ``lco`` reports (amplitudes, Eq. (4) powers, energy balance: :class:`CaseMoments`)."""
 
     def __init__(self, axis: ParameterAxis, displacement_bound: float):
         self.axis = axis
         self.labels = axis.case.state_labels
         self.phase_index = self.labels.index("h")
         self.bounds = state_bounds(axis.case, displacement_bound)
-        index = self.labels.index
-        self.positions = [index("h"), index("alpha")]
-        self.rates = (index("h_dot"), index("alpha_dot"))
-        self.lags = [index(label) for label in axis.case.aero.state_labels]
-        self.voltage = index("v") if "v" in self.labels else None
+        self.moments = CaseMoments(axis.case)
         self._speed_rows: tuple | None = None
 
     def field(self, value: float):
@@ -145,59 +141,26 @@ class CaseFamily:
     def derivatives(self, value: float):
         return field_derivatives(self.field, value, self.axis.is_speed, self.axis)
 
-    def _load_rows(self, value: float) -> tuple[np.ndarray, np.ndarray]:
-        """``P``, ``Q`` with ``F = -M q'' - C q' - K q + W z = P y + Q f`` on ``(h, alpha)``, from
-        the aerodynamic loads at ``value``; for the speed, from their expansion in ``U`` (the
-        loads are quadratic in it, as ``A(U)`` is), found once."""
+    def load_rows(self, value: float) -> tuple[np.ndarray, np.ndarray]:
+        """The aerodynamic load rows (:meth:`CaseMoments.load_rows`) at ``value``; for the
+        speed, from their expansion in ``U`` (the loads are quadratic in it, as ``A(U)`` is),
+        found once."""
         if not self.axis.is_speed:
-            return self._load_rows_at(self.axis.case_at(value), self.axis.speed_at(value))
+            return self.moments.load_rows(self.axis.case_at(value), self.axis.speed_at(value))
         if self._speed_rows is None:
             case = self.axis.case
             self._speed_rows = tuple(
-                speed_expansion(lambda u, k=k: self._load_rows_at(case, u)[k]) for k in (0, 1)
+                speed_expansion(lambda u, k=k: self.moments.load_rows(case, u)[k]) for k in (0, 1)
             )
         u = float(value)
         p_rows, q_rows = ((c0 + u * c1 + u * u * c2) for c0, c1, c2 in self._speed_rows)
         return p_rows, q_rows
 
-    def _load_rows_at(self, case: Case, speed: float) -> tuple[np.ndarray, np.ndarray]:
-        loads = case.aero.loads(speed)
-        n = len(self.labels)
-        rates = list(self.rates)
-        p_matrix = np.zeros((2, n))
-        q_matrix = np.zeros((2, n))
-        p_matrix[:, self.positions] -= loads.stiffness
-        p_matrix[:, rates] -= loads.damping
-        p_matrix[:, self.lags] += loads.output
-        q_matrix[:, rates] -= loads.mass
-        return p_matrix, q_matrix
-
     def measure_moments(self, value, period, s_yy, s_fy, s_ff, highs, lows, y0, y_end):
-        """Amplitudes, Eq. (4) powers and the energy balance from the cycle's mean moments
-        ``<y y^T>``, ``<f y^T>``, ``<f f^T>`` (module :mod:`~aeroharvest.analysis.time.power`'s
-        quantities; the restoring terms do no work over a closed cycle)."""
+        """The measures of the cycle at ``value`` from its mean moments."""
         case = self.axis.case_at(value)
-        structure = case.structure
-        h_dot, alpha_dot = self.rates
-        power = {
-            "P_h": float(structure.zeta_h * s_yy[h_dot, h_dot]),
-            "P_alpha": float(structure.zeta_alpha * s_yy[alpha_dot, alpha_dot]),
-        }
-        if case.harvester is not None:
-            power["P_e"] = float(s_yy[self.voltage, self.voltage] / case.harvester.lam)
-        p_matrix, q_matrix = self._load_rows(value)
-        rates = list(self.rates)
-        # with S the selector of (h', alpha'): <F . q'> = tr(P <y y^T> S^T) + tr(Q <f y^T> S^T),
-        # <|F|^2> = tr(P <yy> P^T) + 2 tr(P <fy>^T Q^T) + tr(Q <ff> Q^T), <|q'|^2> = tr(S <yy> S^T)
-        aero = float(np.sum((p_matrix @ s_yy + q_matrix @ s_fy)[[0, 1], rates]))
-        force_square = float(
-            np.sum((p_matrix @ s_yy) * p_matrix)
-            + 2 * np.sum((p_matrix @ s_fy.T) * q_matrix)
-            + np.sum((q_matrix @ s_ff) * q_matrix)
-        )
-        rate_square = float(s_yy[h_dot, h_dot] + s_yy[alpha_dot, alpha_dot])
-        scale = np.sqrt(max(force_square, 0.0) * max(rate_square, 0.0))
-        return moment_measures(self.labels, power, aero, scale, highs, lows, y0, y_end)
+        rows = self.load_rows(value)
+        return self.moments.measures(case, rows, s_yy, s_fy, s_ff, highs, lows, y0, y_end)
 
 
 @dataclass(frozen=True, eq=False)

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
-from aeroharvest import _display
+from aeroharvest import display
 from aeroharvest.analysis.bifurcation.families import ParameterAxis
 from aeroharvest.analysis.linear.common import FlutterSettings, LinearFlutter
 from aeroharvest.analysis.linear.dispatch import linear_flutter
@@ -170,19 +170,19 @@ class HopfPoint(Outcome):
     q: np.ndarray | None = field(default=None, repr=False)
     p: np.ndarray | None = field(default=None, repr=False)
 
-    __repr__ = _display.text_repr
-    _repr_html_ = _display.html_repr
+    __repr__ = display.text_repr
+    _repr_html_ = display.html_repr
 
-    def _summary(self) -> _display.Summary:
+    def _summary(self) -> display.Summary:
         rows = [
             ("parameter", self.parameter, ""),
-            ("value", self.value, _display.SPEED if self.parameter == "speed" else ""),
-            ("frequency", self.frequency, _display.FREQUENCY),
+            ("value", self.value, display.SPEED if self.parameter == "speed" else ""),
+            ("frequency", self.frequency, display.FREQUENCY),
             ("first_lyapunov_coefficient", self.first_lyapunov_coefficient, "l1"),
             ("criticality", self.criticality, ""),
             ("amplitude_coefficient", self.amplitude_coefficient, "K_h of A_h² = K_h (p − p_H)"),
         ]
-        return _display.Summary("HopfPoint", self.status, self.message, rows)
+        return display.Summary("HopfPoint", self.status, self.message, rows)
 
     def to_dict(self) -> dict:
         """Plain-data form (the CLI's JSON): ``value`` is the parameter's, ``speed`` the speed there.
@@ -339,7 +339,9 @@ def hopf(
         return hopf_of_flutter(case, linear_flutter(case, settings))
     base = {"case": case, "parameter": axis.describe(), "speed": speed}
     if range is None:
-        raise ParameterError(f"parameter {parameter!r} needs a range (--range LOW:HIGH) to search")
+        raise ParameterError(
+            f"parameter {parameter!r} needs a range (low, high) to search", field="range"
+        )
     low, high = (check_range(f"{parameter} range", v) for v in range)
     if not high > low:
         raise ParameterError(f"range = {range!r}: LOW < HIGH is needed")

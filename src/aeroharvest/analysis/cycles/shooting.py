@@ -25,6 +25,7 @@ the shooting kernels rather than in the interpreter.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -160,7 +161,8 @@ def monodromy(tangents):
 
 
 class ShootingOptions(Protocol):
-    """What the shooting problem reads of its settings (:class:`ContinuationSettings` has it)."""
+    """What the shooting problem reads of its settings (:class:`ShootingSettings`, and the
+    continuation's settings, have it)."""
 
     segments: int
     steps_per_segment: int
@@ -168,6 +170,20 @@ class ShootingOptions(Protocol):
     tolerance: float
     max_iterations: int
     parameter_scale: float | None
+
+
+@dataclass(frozen=True, kw_only=True)
+class ShootingSettings:
+    """The shooting of one cycle: ``segments`` per period, ``steps_per_segment`` fixed steps of
+    ``tableau`` in each, Newton's ``tolerance`` (largest scaled residual) and ``max_iterations``;
+    ``parameter_scale`` is the parameter's unit in the unknowns (None: its value)."""
+
+    segments: int = 4
+    steps_per_segment: int = 60
+    tableau: str = "tsit5"
+    tolerance: float = 1e-10
+    max_iterations: int = 8
+    parameter_scale: float | None = None
 
 
 class ShootingProblem:
@@ -346,6 +362,9 @@ def _step(jac, residual, tangent=None, arc_residual: float = 0.0) -> np.ndarray 
 
 @dataclass(frozen=True, eq=False)
 class Solution:
+    """Where Newton's method converged: the scaled unknowns ``x``, the cycle and phase rows'
+    Jacobian there, the segments' derivatives (the monodromy's factors) and the iterations."""
+
     x: np.ndarray
     jacobian: np.ndarray  # the (mn+1, mn+2) rows of cycle and phase at x
     runs: np.ndarray  # the segments' derivatives, (m, n, n)
@@ -359,9 +378,11 @@ def newton(
     *,
     arclength: tuple[np.ndarray, np.ndarray, float] | None = None,
     fixed_value: bool = False,
+    on_residual: Callable[[float], None] | None = None,
 ) -> Solution | None:
     """Newton on the cycle and phase rows plus either the arclength row ``(x_ref, tau, ds)`` or
-    ``p`` held fixed."""
+    ``p`` held fixed; None where it does not converge to the settings' tolerance (each
+    iteration's residual goes to ``on_residual``, to say how close it came)."""
     x = guess.copy()
     settings = problem.settings
     previous = np.inf
@@ -375,6 +396,8 @@ def newton(
             x_ref, tau, ds = arclength
             arc = float(tau @ (x - x_ref) - ds)
             norm = max(norm, abs(arc))
+        if on_residual is not None:
+            on_residual(norm)
         if norm < settings.tolerance:
             return Solution(x=x, jacobian=jac, runs=runs, iterations=iteration - 1)
         if norm > 1e3 * previous and iteration > 2:
@@ -392,7 +415,10 @@ def newton(
         return None
     residual, jac, runs = found
     extra = [] if fixed_value else [arclength[1] @ (x - arclength[0]) - arclength[2]]
-    if float(np.max(np.abs(np.concatenate([residual, extra])))) < settings.tolerance:
+    norm = float(np.max(np.abs(np.concatenate([residual, extra]))))
+    if on_residual is not None:
+        on_residual(norm)
+    if norm < settings.tolerance:
         return Solution(x=x, jacobian=jac, runs=runs, iterations=settings.max_iterations)
     return None
 

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from aeroharvest import _display
+from aeroharvest import display
 from aeroharvest.model import Case
 from aeroharvest.results import Outcome, scalar_dataset
 from aeroharvest.status import FlutterStatus
@@ -155,19 +155,19 @@ class LinearFlutter(Outcome):
     exact_theodorsen_speed: float | None = None
     characteristic_residual: float | None = None
 
-    __repr__ = _display.text_repr
-    _repr_html_ = _display.html_repr
+    __repr__ = display.text_repr
+    _repr_html_ = display.html_repr
 
-    def _summary(self) -> _display.Summary:
+    def _summary(self) -> display.Summary:
         rows = [
-            ("speed", self.speed, _display.SPEED),
-            ("frequency", self.frequency, _display.FREQUENCY),
-            ("divergence_speed", self.divergence_speed, _display.SPEED),
+            ("speed", self.speed, display.SPEED),
+            ("frequency", self.frequency, display.FREQUENCY),
+            ("divergence_speed", self.divergence_speed, display.SPEED),
             ("critical_real_part", self.critical_real_part, "Re s / ω_h"),
         ]
         if self.exact_theodorsen_speed is not None:
-            rows.append(("exact_theodorsen_speed", self.exact_theodorsen_speed, _display.SPEED))
-        return _display.Summary("LinearFlutter", self.status, self.message, rows)
+            rows.append(("exact_theodorsen_speed", self.exact_theodorsen_speed, display.SPEED))
+        return display.Summary("LinearFlutter", self.status, self.message, rows)
 
     def to_dict(self) -> dict:
         """Plain-data form (the CLI's JSON).

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from aeroharvest import _display
+from aeroharvest import display
 from aeroharvest.model import AeroelasticSystem, Case
 from aeroharvest.model.case import check_case
 from aeroharvest.results import Outcome
@@ -153,16 +153,16 @@ class EigenvalueSweep(Outcome):
     status: EigenvalueStatus = EigenvalueStatus.COMPUTED
     message: str = "the eigenvalues were computed at every speed"
 
-    __repr__ = _display.text_repr
-    _repr_html_ = _display.html_repr
+    __repr__ = display.text_repr
+    _repr_html_ = display.html_repr
 
-    def _summary(self) -> _display.Summary:
+    def _summary(self) -> display.Summary:
         rows = [
-            _display.speeds_row(self.speeds),
+            display.speeds_row(self.speeds),
             ("modes", self.eigenvalues.shape[1], ""),
             ("max_growth_rate", float(np.nanmax(self.growth_rate)), "Re s / ω_h"),
         ]
-        return _display.Summary(
+        return display.Summary(
             "EigenvalueSweep", self.status, f"{self.message} (method: {self.method})", rows
         )
 

@@ -20,9 +20,9 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from aeroharvest import _display
-from aeroharvest.analysis.time.peaks import peaks, troughs
-from aeroharvest.analysis.time.simulate import simulate
+from aeroharvest import display
+from aeroharvest.analysis.time.peaks import peaks_of, troughs_of
+from aeroharvest.analysis.time.simulate import TimeHistory, simulate
 from aeroharvest.analysis.time.starts import critical_perturbation, start_state
 from aeroharvest.integrators import IntegratorSettings
 from aeroharvest.model import AeroelasticSystem, Case
@@ -123,16 +123,16 @@ class Hysteresis(Outcome):
     message: str
     status: MarchStatus = MarchStatus.SWEPT
 
-    __repr__ = _display.text_repr
-    _repr_html_ = _display.html_repr
+    __repr__ = display.text_repr
+    _repr_html_ = display.html_repr
 
-    def _summary(self) -> _display.Summary:
+    def _summary(self) -> display.Summary:
         rows = [
-            _display.speeds_row(self.speeds),
+            display.speeds_row(self.speeds),
             ("max_up", float(np.nanmax(self.up, initial=np.nan)), "amplitude of h, semichords"),
             ("max_down", float(np.nanmax(self.down, initial=np.nan)), "amplitude of h, semichords"),
         ]
-        return _display.Summary("Hysteresis", self.status, self.message, rows)
+        return display.Summary("Hysteresis", self.status, self.message, rows)
 
     def to_dict(self) -> dict:
         """Plain-data form (the CLI's JSON: ``speeds``, ``up``, ``down``).
@@ -187,11 +187,13 @@ class Hysteresis(Outcome):
         )
 
 
-def _amplitude(run, index: int, window: float) -> float:
-    keep = run.t >= run.t[-1] - window
-    t, x, dx = run.t[keep], run.y[keep, index], run.derivative[keep, index]
-    highs = np.concatenate([x, peaks(t, x, dx).values])
-    lows = np.concatenate([x, troughs(t, x, dx).values])
+def _amplitude(run: TimeHistory, index: int, window: float) -> float:
+    """Half the peak-to-peak of a state over the last ``window`` of a run: its samples there and
+    the extremes between them, on the method's own interpolant."""
+    start = run.t[-1] - window
+    x = run.y[run.t >= start, index]
+    highs = np.concatenate([x, peaks_of(run, index, after=start).values])
+    lows = np.concatenate([x, troughs_of(run, index, after=start).values])
     return float(0.5 * (highs.max() - lows.min()))
 
 

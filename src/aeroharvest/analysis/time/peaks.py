@@ -122,18 +122,20 @@ def _state_index(run: Trajectory | TimeHistory, state: int | str) -> int:
 
 
 def _interpolated_extrema(
-    run: Trajectory | TimeHistory, state: int | str, *, maxima: bool
+    run: Trajectory | TimeHistory, state: int | str, *, maxima: bool, after: float | None = None
 ) -> Extrema:
     trajectory = getattr(run, "trajectory", run)  # a TimeHistory or an integrator's Trajectory
     index = _state_index(run, state)
     t, x = trajectory.t, trajectory.y[:, index]
     dx = trajectory.derivative[:, index]
+    first = 0 if after is None else int(np.searchsorted(t, after, side="left"))
     if trajectory.interpolant != "dense":
-        return _stationary_points(t, x, dx, maxima=maxima)
+        return _stationary_points(t[first:], x[first:], dx[first:], maxima=maxima)
     if maxima:
         k = np.nonzero((dx[:-1] > 0.0) & (dx[1:] <= 0.0))[0]
     else:
         k = np.nonzero((dx[:-1] < 0.0) & (dx[1:] >= 0.0))[0]
+    k = k[k >= first]
     if k.size == 0:
         return Extrema(np.empty(0), np.empty(0))
     # y_i(t_k + theta h) = y_k + sum_m q_m theta^(m+1): the slope in theta is h f_k > 0 (a peak)
@@ -164,7 +166,9 @@ def _interpolated_extrema(
     return Extrema(t[k] + theta * h, values)
 
 
-def peaks_of(run: Trajectory | TimeHistory, state: int | str) -> Extrema:
+def peaks_of(
+    run: Trajectory | TimeHistory, state: int | str, *, after: float | None = None
+) -> Extrema:
     """Local maxima of one state of a run, on the run's own interpolant.
 
     Parameters
@@ -174,6 +178,8 @@ def peaks_of(run: Trajectory | TimeHistory, state: int | str) -> Extrema:
         :class:`~aeroharvest.analysis.time.simulate.TimeHistory`.
     state
         The state's index, or its label (a TimeHistory's ``labels``).
+    after
+        Only the steps that start at or after this time (the samples from it on).
 
     Returns
     -------
@@ -183,12 +189,14 @@ def peaks_of(run: Trajectory | TimeHistory, state: int | str) -> Extrema:
         maximum of that polynomial, found by safeguarded Newton iteration on its slope; for the
         others the cubic Hermite one, the same bits as :func:`peaks` on ``(t, y, f(y))``.
     """
-    return _interpolated_extrema(run, state, maxima=True)
+    return _interpolated_extrema(run, state, maxima=True, after=after)
 
 
-def troughs_of(run: Trajectory | TimeHistory, state: int | str) -> Extrema:
+def troughs_of(
+    run: Trajectory | TimeHistory, state: int | str, *, after: float | None = None
+) -> Extrema:
     """Local minima of one state of a run, on the run's own interpolant (see :func:`peaks_of`)."""
-    return _interpolated_extrema(run, state, maxima=False)
+    return _interpolated_extrema(run, state, maxima=False, after=after)
 
 
 def upward_crossings(t, x, dx, level: float = 0.0) -> np.ndarray:

@@ -24,10 +24,10 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from aeroharvest import _display
+from aeroharvest import display
 from aeroharvest.analysis.grouping import grouped, kernel_key
 from aeroharvest.analysis.linear.dispatch import linear_flutter
-from aeroharvest.analysis.time.peaks import peaks
+from aeroharvest.analysis.time.peaks import peaks_of
 from aeroharvest.analysis.time.simulate import simulate
 from aeroharvest.integrators import IntegratorSettings
 from aeroharvest.integrators.driver import steps_for
@@ -171,23 +171,23 @@ class NonlinearFlutter(Outcome):
     settings: SearchSettings
     evaluations: tuple[Evaluation, ...] = field(default_factory=tuple)
 
-    __repr__ = _display.text_repr
-    _repr_html_ = _display.html_repr
+    __repr__ = display.text_repr
+    _repr_html_ = display.html_repr
 
-    def _summary(self) -> _display.Summary:
+    def _summary(self) -> display.Summary:
         rows = [
-            ("speed", self.speed, _display.SPEED + ", Eq. (5)"),
-            ("hopf_speed", self.hopf_speed, _display.SPEED),
-            ("difference", self.difference, _display.SPEED),
+            ("speed", self.speed, display.SPEED + ", Eq. (5)"),
+            ("hopf_speed", self.hopf_speed, display.SPEED),
+            ("difference", self.difference, display.SPEED),
             (
                 "tolerance",
                 self.settings.tolerance,
                 "E, relative" if self.settings.relative else "E",
             ),
-            ("t_end", self.settings.t_end, _display.TIME),
+            ("t_end", self.settings.t_end, display.TIME),
             ("evaluations", len(self.evaluations), "runs"),
         ]
-        return _display.Summary("NonlinearFlutter", self.status, self.message, rows)
+        return display.Summary("NonlinearFlutter", self.status, self.message, rows)
 
     @property
     def difference(self) -> float | None:
@@ -247,7 +247,7 @@ def peak_objective(case: Case, speed: float, settings: SearchSettings) -> Evalua
     run = simulate(case, speed=speed, t_end=settings.t_end, integrator=settings.integrator)
     if not run.success:
         return Evaluation.failed(speed, run.status)
-    found = peaks(run.t, run[settings.signal], run.derivative[:, run.labels.index(settings.signal)])
+    found = peaks_of(run, settings.signal)  # on the method's own interpolant
     if len(found) < 2:
         return Evaluation.failed(speed, "fewer than two peaks")
     last, before = found.values[-1], found.values[-2]

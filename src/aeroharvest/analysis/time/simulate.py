@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from aeroharvest import _display
+from aeroharvest import display
 from aeroharvest.integrators import IntegratorSettings, Trajectory, integrate, kernels
 from aeroharvest.model import AeroelasticSystem, Case
 from aeroharvest.results import Outcome
@@ -100,18 +100,18 @@ class TimeHistory(Outcome):
     settings: dict = field(default_factory=dict)
     trajectory: Trajectory = field(repr=False)
 
-    __repr__ = _display.text_repr
-    _repr_html_ = _display.html_repr
+    __repr__ = display.text_repr
+    _repr_html_ = display.html_repr
 
-    def _summary(self) -> _display.Summary:
+    def _summary(self) -> display.Summary:
         rows = [
-            ("speed", self.speed, _display.SPEED),
+            ("speed", self.speed, display.SPEED),
             ("method", self.method, ""),
             ("samples", len(self.t), ""),
-            ("t_end", float(self.t[-1]) if len(self.t) else None, _display.TIME),
+            ("t_end", float(self.t[-1]) if len(self.t) else None, display.TIME),
             ("states", ", ".join(self.labels), ""),
         ]
-        return _display.Summary("TimeHistory", self.status, self.message, rows)
+        return display.Summary("TimeHistory", self.status, self.message, rows)
 
     @property
     def derivative(self) -> np.ndarray:

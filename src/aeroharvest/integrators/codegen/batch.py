@@ -152,7 +152,7 @@ def batch_source(tableau: Tableau, field: VectorField, cache: bool = True) -> st
         split = [
             f"{lane}left = dt",
             f"{lane}t_now = (step - 1) * dt",
-            f"{lane}for piece_source in range(64):",
+            f"{lane}for _piece in range(64):",
             f"{piece}hh = left",
             *step_lines(tableau, field, piece, "hh", False),
             *crossing_lines(field, piece),

@@ -174,7 +174,7 @@ def piece_lines(tableau: Tableau, field: VectorField, body: str, finish) -> list
     return [
         f"{body}left = dt",
         f"{body}t_now = (step - 1) * dt",
-        f"{body}for piece_source in range(64):",
+        f"{body}for _piece in range(64):",
         f"{piece}hh = left",
         *step_lines(tableau, field, piece, "hh", False),
         *crossing_lines(field, piece),

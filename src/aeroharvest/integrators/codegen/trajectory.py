@@ -60,7 +60,7 @@ def fixed_step_source(
         advance = [
             f"{body}left = dt",
             f"{body}t_now = t0 + (step - 1) * dt",
-            f"{body}for piece_source in range(64):",
+            f"{body}for _piece in range(64):",
             f"{inner}hh = left",
             *step_lines(tableau, field, inner, "hh", False),
             *crossing_lines(field, inner),
