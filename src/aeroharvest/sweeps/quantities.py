@@ -340,7 +340,8 @@ register(
     )
 )
 
-#: The names of the quantities, in order.
+#: The names of the quantities defined here, in order (:func:`quantity_named` reads
+#: :data:`REGISTRY` itself, so a quantity registered later is known to sweeps too).
 QUANTITIES = tuple(REGISTRY)
-#: Points per task by default, by quantity.
+#: Points per task by default, by quantity defined here.
 DEFAULT_BATCH = {name: quantity.batch_size for name, quantity in REGISTRY.items()}
