@@ -5,12 +5,12 @@ energy balance, and the return residual.
 One compiled run over the period (:func:`aeroharvest.integrators.codegen.moments_kernel`)
 integrates the mean moments ``<y y^T>``, ``<f y^T>``, ``<f f^T>`` (4-point Gauss-Legendre on each
 step's cubic Hermite interpolant) and keeps each state's extremes; everything else follows from
-them, with no history stored:
+them, with no history stored::
 
     P_h = zeta_h <h'^2>,   P_alpha = zeta_alpha <alpha'^2>,   P_e = <v^2> / lambda      (Eq. (4))
 
 and, with ``F = -M q'' - C q' - K q + W z = P y + Q f`` the aerodynamic loads on ``(h, alpha)``,
-``<F . q'>`` (the mean aerodynamic power) and the energy residual
+``<F . q'>`` (the mean aerodynamic power) and the energy residual::
 
     (<F . q'> - P_h - P_alpha - P_e) / sqrt(<|F|^2> <|q'|^2>),
 
