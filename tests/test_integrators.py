@@ -159,11 +159,58 @@ def test_without_a_writable_cache_the_kernels_compile_in_memory_to_the_same_bits
     reference = simulate(seed_qs, speed=2.1, t_end=20.0)
     adaptive = simulate(seed_qs, speed=2.1, t_end=20.0, method="rkf45")
     monkeypatch.setattr(codegen.loader, "_LOADED", {})
+    monkeypatch.setattr(codegen.loader, "_COMPILED", {})
     monkeypatch.setattr(codegen.loader, "_cache_folder", lambda: None)
     np.testing.assert_array_equal(simulate(seed_qs, speed=2.1, t_end=20.0).y, reference.y)
     again = simulate(seed_qs, speed=2.1, t_end=20.0, method="rkf45")
     np.testing.assert_array_equal(again.y, adaptive.y)
     np.testing.assert_array_equal(again.t, adaptive.t)
+
+
+def _kutta_named_rk4():
+    """Kutta's 3/8 rule under RK4's name: another method with the same file stem."""
+    return dataclasses.replace(
+        RK4,
+        nodes=np.array([0.0, 1 / 3, 2 / 3, 1.0]),
+        matrix=np.array([[0, 0, 0, 0], [1 / 3, 0, 0, 0], [-1 / 3, 1, 0, 0], [1, -1, 1, 0]]),
+        weights=np.array([1 / 8, 3 / 8, 3 / 8, 1 / 8]),
+    )
+
+
+def test_every_kind_of_kernel_is_remembered_with_its_tableau(monkeypatch):
+    # nothing compiled: each load that misses the memo gives a new object
+    monkeypatch.setattr(codegen.loader, "_LOADED", {})
+    monkeypatch.setattr(codegen.loader, "_load_source", lambda stem, make, entry: object())
+    field = VectorField(matrix=np.array([[0.0, 1.0], [-1.0, -0.1]]))
+    kutta = _kutta_named_rk4()
+    getters = [
+        codegen.fixed_step_kernel,
+        codegen.adaptive_kernel,
+        codegen.step_kernel,
+        codegen.dense_kernel,
+        codegen.adaptive_batch_kernel,
+        codegen.batch_kernel,
+        codegen.variational_kernel,
+        codegen.shooting_kernel,
+        codegen.moments_kernel,
+    ]
+    for getter in getters:
+        first = getter(RK4, field)
+        assert getter(RK4, field) is first
+        assert getter(kutta, field) is not first
+    assert codegen.derivative_kernel(field) is codegen.derivative_kernel(field)
+    assert len({stem for stem, _, _ in codegen.loader._LOADED}) == len(getters) + 1
+    with pytest.raises(ValueError, match="no fma variant"):
+        codegen.load_kernel("step", field, RK4, fma=True)
+
+
+def test_two_tableaus_of_one_name_give_their_own_steps():
+    field = VectorField(matrix=np.array([[0.0, 1.0], [-1.0, -0.1]]))
+    arguments = (field.matrix, field.vectors(), field.parameters(), np.array([1.0, 0.0]), 0.1)
+    rk4, _ = codegen.step_kernel(RK4, field)(*arguments)
+    kutta, _ = codegen.step_kernel(_kutta_named_rk4(), field)(*arguments)
+    assert not np.array_equal(rk4, kutta)
+    np.testing.assert_allclose(rk4, kutta, rtol=1e-4)  # both of order 4
 
 
 def test_bad_shapes_and_indices_are_errors(seed_qs):

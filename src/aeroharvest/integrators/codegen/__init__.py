@@ -17,11 +17,15 @@ from the same start), so that no step integrates across a kink and the method ke
 Fixed-step methods then finish the step to the grid; adaptive ones restart from the switch.
 
 The modules: :mod:`~aeroharvest.integrators.codegen.rhs` (the right-hand side),
-:mod:`~aeroharvest.integrators.codegen.steps` (one step, cut at switching surfaces, and the step-size
-control), :mod:`~aeroharvest.integrators.codegen.trajectory` (single trajectories),
+:mod:`~aeroharvest.integrators.codegen.steps` (one step, cut at switching surfaces: the one loop that
+cuts a fixed step at every surface it crosses, :func:`~aeroharvest.integrators.codegen.steps.piece_lines`,
+for every fixed-step kernel), :mod:`~aeroharvest.integrators.codegen.control` (the error norm and the
+step-size controller, one description for the single and the batch adaptive kernels),
+:mod:`~aeroharvest.integrators.codegen.trajectory` (single trajectories),
 :mod:`~aeroharvest.integrators.codegen.batch` (many at once),
 :mod:`~aeroharvest.integrators.codegen.tangent` (with the variational equation: shooting and cycle
-measures) and :mod:`~aeroharvest.integrators.codegen.loader` (compiling and caching).
+measures) and :mod:`~aeroharvest.integrators.codegen.loader` (compiling and caching: one table of
+the kinds of kernel, one loader, :func:`load_kernel`, and a getter per kind).
 
 The source goes to a file in a cache folder (``$AEROHARVEST_CACHE``, else ``$XDG_CACHE_HOME`` or
 ``~/.cache``, under ``aeroharvest/kernels``) so that Numba caches the machine code on disk too;
@@ -31,6 +35,7 @@ where no folder is writable the same source is compiled in memory (once per proc
 from aeroharvest.integrators.codegen.batch import BATCH_LANES, adaptive_batch_source, batch_source
 from aeroharvest.integrators.codegen.loader import (
     GENERATOR_VERSION,
+    KINDS,
     adaptive_batch_kernel,
     adaptive_kernel,
     batch_kernel,
@@ -38,6 +43,7 @@ from aeroharvest.integrators.codegen.loader import (
     dense_kernel,
     derivative_kernel,
     fixed_step_kernel,
+    load_kernel,
     moments_kernel,
     shooting_kernel,
     step_kernel,
@@ -60,6 +66,7 @@ from aeroharvest.integrators.codegen.trajectory import (
 __all__ = [
     "BATCH_LANES",
     "GENERATOR_VERSION",
+    "KINDS",
     "adaptive_batch_kernel",
     "adaptive_batch_source",
     "adaptive_kernel",
@@ -73,6 +80,7 @@ __all__ = [
     "derivative_source",
     "fixed_step_kernel",
     "fixed_step_source",
+    "load_kernel",
     "moments_kernel",
     "moments_source",
     "rhs_lines",

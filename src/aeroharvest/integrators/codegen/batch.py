@@ -2,6 +2,13 @@
 
 from __future__ import annotations
 
+from aeroharvest.integrators.codegen.control import (
+    ERROR_FLOOR,
+    POWER,
+    cut_factor_lines,
+    error_norm_lines,
+    pi_controller_of,
+)
 from aeroharvest.integrators.codegen.rhs import (
     HEADER,
     decorator,
@@ -13,10 +20,11 @@ from aeroharvest.integrators.codegen.rhs import (
 from aeroharvest.integrators.codegen.steps import (
     check_lines,
     combination,
-    controller_constants,
     crossing_lines,
-    error_norm_lines,
+    end_lines,
     locate_lines,
+    moved_lines,
+    piece_lines,
     stage_lines,
     stage_names,
     step_lines,
@@ -148,25 +156,13 @@ def batch_source(tableau: Tableau, field: VectorField, cache: bool = True) -> st
         # The lanes that cross a surface: redone one by one in scalars, cut at the surface; then
         # the group's new states are tallied (bounds, the window's reductions) as above.
         lane = "                    "
-        piece = lane + "    "
-        split = [
-            f"{lane}left = dt",
-            f"{lane}t_now = (step - 1) * dt",
-            f"{lane}for piece_source in range(64):",
-            f"{piece}hh = left",
-            *step_lines(tableau, field, piece, "hh", False),
-            *crossing_lines(field, piece),
-            f"{piece}if crossed < 0:",
-            *[f"{piece}    y{j} = z{j}" for j in range(n)],
-            f"{piece}    break",
-            *locate_lines(tableau, field, piece, False),
-            *[f"{piece}y{j} = z{j}" for j in range(n)],
-            *rhs_lines(field, "y", "f", piece),
-            f"{piece}left = left - tau",
-            f"{piece}t_now = t_now + tau",
-            f"{piece}if left <= 0.0:",
-            f"{piece}    break",
-        ]
+        split = piece_lines(
+            tableau,
+            field,
+            lane,
+            lambda indent, _length: end_lines(field, indent),
+            whole=lambda indent: moved_lines(field, indent),
+        )
 
         def tally(reduce: bool) -> list[str]:
             return [
@@ -308,8 +304,7 @@ def adaptive_batch_source(tableau: Tableau, field: VectorField, cache: bool = Tr
     single-trajectory kernel does), then the error norm and the control. Each lane so takes the
     single-trajectory kernel's steps and gets its bits.
     """
-    if tableau.control is None:
-        raise ValueError(f"{tableau.name} has no StepControl: the adaptive batch needs one")
+    controller = pi_controller_of(tableau)
     n = field.size
     lanes = BATCH_LANES
     body = "            "
@@ -332,14 +327,10 @@ def adaptive_batch_source(tableau: Tableau, field: VectorField, cache: bool = Tr
         slope += [f"{body}g{j}_new = fz{j}" for j in range(n)]
     control = [
         f"{body}accept = norm <= 1.0",
-        f"{body}q = norm**alpha",
-        f"{body}quotient = q / err_old**beta / safety",
-        f"{body}factor_accepted = 1.0 / max(smallest, min(largest, quotient))",
-        f"{body}if rejected_last:",
-        f"{body}    factor_accepted = min(factor_accepted, 1.0)",
-        f"{body}if cut:",
-        f"{body}    factor_accepted = proposal / h",
-        f"{body}factor_rejected = 1.0 / min(largest, q / safety)",
+        f"{body}q = {POWER}",
+        *controller.accepted_factor_lines(body, "factor_accepted", "q"),
+        *cut_factor_lines(body, "factor_accepted"),
+        f"{body}factor_rejected = {controller.rejected_factor('q')}",
         f"{body}factor = factor_accepted if accept else factor_rejected",
         f"{body}h_new = min(h * factor, max_step)",
         f"{body}time_new = (t_end if last else time + h) if accept else time",
@@ -348,7 +339,7 @@ def adaptive_batch_source(tableau: Tableau, field: VectorField, cache: bool = Tr
         *[f"{body}F[{j}, t] = g{j}_new if keep else f{j}" for j in range(n)],
         f"{body}TIME[t] = time_new if go else time",
         f"{body}H[t] = h_new if go else H[t]",
-        f"{body}ERR_OLD[t] = max(norm, 1e-4) if keep else err_old",
+        f"{body}ERR_OLD[t] = {controller.memory} if keep else err_old",
         f"{body}REJECTED_LAST[t] = (0 if accept else 1) if go else REJECTED_LAST[t]",
         f"{body}STEPS[t] += 1 if keep else 0",
         f"{body}REJECTED[t] += 1 if go & (not accept) else 0",
@@ -473,7 +464,7 @@ def adaptive_batch_source(tableau: Tableau, field: VectorField, cache: bool = Tr
         f"    F = np.zeros(({n}, {lanes}))",
         f"    TIME = np.full({lanes}, t_end)  # padded lanes: already done",
         f"    H = np.zeros({lanes})",
-        f"    ERR_OLD = np.full({lanes}, 1e-4)",
+        f"    ERR_OLD = np.full({lanes}, {ERROR_FLOOR})",
         f"    REJECTED_LAST = np.zeros({lanes}, dtype=np.int64)",
         f"    STEPS = np.zeros({lanes}, dtype=np.int64)",
         f"    REJECTED = np.zeros({lanes}, dtype=np.int64)",
@@ -500,7 +491,7 @@ def adaptive_batch_source(tableau: Tableau, field: VectorField, cache: bool = Tr
         "           rejected_out):",
         *group_arrays,
         "    start_block(y0s, offset, Y[:, :width])",
-        *controller_constants(tableau)[:5],
+        *controller.constant_lines(),
         "    min_step = 1e-12 * max(1.0, abs(t_end))",
         *[f"    l{j} = min(bound[{j}], 1.7976931348623157e308)" for j in range(n)],
         "    running = width",

@@ -1,10 +1,15 @@
 """One explicit Runge-Kutta step in generated source, from the tableau's coefficients: its stages, the
 step itself with its error estimates, a step cut at the switching surface it crosses (Illinois
-regula falsi), the state checks, and the error norm and step-size controller of the adaptive
-methods.
+regula falsi) and the one loop that cuts a fixed step at every surface it crosses, and the state
+checks. The step-size control of the adaptive methods is in
+:mod:`~aeroharvest.integrators.codegen.control`.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
 
 from aeroharvest.integrators.codegen.rhs import (
     indented,
@@ -22,7 +27,7 @@ def stage_names(tableau: Tableau) -> list[str]:
     return ["f"] + [f"k{i}_" for i in range(1, tableau.stages)]
 
 
-def combination(coefficients, stages: list[str], j: int) -> str:
+def combination(coefficients: Sequence[float] | np.ndarray, stages: list[str], j: int) -> str:
     terms = "".join(
         f" + {float(c)!r} * {stage}{j}"
         for c, stage in zip(coefficients, stages, strict=False)
@@ -73,6 +78,8 @@ def step_lines(
         f"{indent}z{j} = y{j} + {step} * {combination(tableau.weights, names, j)}" for j in range(n)
     ]
     if error:
+        if tableau.error_weights is None:
+            raise ValueError(f"{tableau.name} has no error estimate")
         lines += [
             f"{indent}e{j} = {step} * {combination(tableau.error_weights, names, j)}"
             for j in range(n)
@@ -166,18 +173,56 @@ def locate_lines(tableau: Tableau, field: VectorField, indent: str, error: bool)
     return lines
 
 
-def piece_lines(tableau: Tableau, field: VectorField, body: str, finish) -> list[str]:
-    """A fixed step ``dt`` of a non-smooth field cut at every switching surface it crosses:
-    each piece is tried whole, cut at the located switch (``tau``) if it crosses one, and ended
-    by ``finish(indent, "hh")`` (the lines that take the piece of length ``hh`` from ``y``)."""
+def piece_lines(
+    tableau: Tableau,
+    field: VectorField,
+    body: str,
+    finish: Callable[[str, str], list[str]],
+    start: str = "(step - 1) * dt",
+    whole: Callable[[str], list[str]] | None = None,
+) -> list[str]:
+    """A fixed step ``dt`` of a non-smooth field cut at every switching surface it crosses: the one
+    loop of every fixed-step kernel (trajectory, batch, tangents, moments).
+
+    Each piece (the rest of the step, ``hh``) is tried whole; if it crosses a surface it is cut at
+    the located switch (``tau``, :func:`locate_lines`). ``finish(indent, h)`` gives the lines that
+    take the piece of length ``h`` from ``y`` to ``z`` and leave ``y`` and its slope ``f`` at its
+    end (e.g. :func:`end_lines`), from which the next piece starts. ``start``: the time at the
+    step's start (:func:`locate_lines`' tolerance is relative to it).
+
+    With ``whole`` (a kernel that takes the slope after the step), a piece that crosses nothing
+    ends the step at once with ``whole(indent)`` (``y = z``: :func:`moved_lines`) and only a cut
+    piece is finished. Without it, every piece, cut or not, is ended by the one copy of
+    ``finish``. Either way each piece performs the same operations in the same order. Why two
+    layouts: the fixed-step trajectory and batch kernels have contracted (fma) variants, whose
+    bits depend on how the source is laid out (measured: their bits change in the other layout),
+    and a tangent step is long, so that a second copy of ``finish`` more than doubles the compile
+    time of the shooting kernels (Tsit5 with freeplay: 54 s to 127 s).
+    """
     piece = body + "    "
-    return [
+    lines = [
         f"{body}left = dt",
-        f"{body}t_now = (step - 1) * dt",
-        f"{body}for piece_source in range(64):",
+        f"{body}t_now = {start}",
+        f"{body}for _piece in range(64):",
         f"{piece}hh = left",
         *step_lines(tableau, field, piece, "hh", False),
         *crossing_lines(field, piece),
+    ]
+    if whole is not None:
+        return [
+            *lines,
+            f"{piece}if crossed < 0:",
+            *whole(piece + "    "),
+            f"{piece}    break",
+            *locate_lines(tableau, field, piece, False),
+            *finish(piece, "tau"),
+            f"{piece}left = left - tau",
+            f"{piece}t_now = t_now + tau",
+            f"{piece}if left <= 0.0:",
+            f"{piece}    break",
+        ]
+    return [
+        *lines,
         f"{piece}if crossed >= 0:",
         *locate_lines(tableau, field, piece + "    ", False),
         f"{piece}    hh = tau",
@@ -187,6 +232,16 @@ def piece_lines(tableau: Tableau, field: VectorField, body: str, finish) -> list
         f"{piece}if crossed < 0 or left <= 0.0:",
         f"{piece}    break",
     ]
+
+
+def end_lines(field: VectorField, indent: str) -> list[str]:
+    """``y = z`` and its slope ``f = f(y)``: a step's state moved to its end."""
+    return [*moved_lines(field, indent), *rhs_lines(field, "y", "f", indent)]
+
+
+def moved_lines(field: VectorField, indent: str) -> list[str]:
+    """``y = z``: the state moved to the step's end (its slope taken later)."""
+    return [f"{indent}y{j} = z{j}" for j in range(field.size)]
 
 
 def check_lines(n: int, indent: str, src: str = "y") -> list[str]:
@@ -218,67 +273,3 @@ def start_lines(field: VectorField) -> list[str]:
     lines += [f"    y{i} = y_start[{i}]" for i in range(n)]
     lines += indented(switch_value_lines(field), "    ")
     return lines
-
-
-def error_norm_lines(tableau: Tableau, n: int, indent: str) -> list[str]:
-    """``norm``: the scaled error of the step ``y -> z`` (``e``, and ``d`` where there is a
-    secondary estimate), with ``scale_i = atol + rtol max(|y_i|, |z_i|)``.
-
-    The RMS of ``e_i / scale_i``; with a secondary estimate, Hairer's DOP853 combination
-    ``|e|^2 / sqrt(n (|e|^2 + 0.01 |d|^2))`` (zero when both are). Not finite: ``1e10``.
-    """
-    lines = [f"{indent}norm = 0.0"]
-    secondary = tableau.secondary_error_weights is not None
-    if secondary:
-        lines.append(f"{indent}norm3 = 0.0")
-    for j in range(n):
-        lines += [
-            f"{indent}scale = atol + rtol * max(abs(y{j}), abs(z{j}))",
-            f"{indent}norm += (e{j} / scale) ** 2",
-        ]
-        if secondary:
-            lines.append(f"{indent}norm3 += (d{j} / scale) ** 2")
-    if secondary:
-        lines += [
-            f"{indent}denominator = norm + 0.01 * norm3",
-            f"{indent}if denominator > 0.0:",
-            f"{indent}    norm = norm / np.sqrt({float(n)!r} * denominator)",
-        ]
-    else:
-        lines.append(f"{indent}norm = np.sqrt(norm / {n})")
-    lines += [f"{indent}if not np.isfinite(norm):", f"{indent}    norm = 1e10"]
-    return lines
-
-
-def controller_constants(tableau: Tableau) -> list[str]:
-    """The PI controller's constants and state (``err_old``, ``rejected_last``)."""
-    c = tableau.control
-    return [
-        f"    alpha = {float(c.alpha)!r}",
-        f"    beta = {float(c.beta)!r}",
-        f"    safety = {float(c.safety)!r}",
-        f"    smallest = {1.0 / float(c.max_factor)!r}",
-        f"    largest = {1.0 / float(c.min_factor)!r}",
-        "    err_old = 1e-4",
-        "    rejected_last = False",
-    ]
-
-
-def accepted_factor_lines(indent: str) -> list[str]:
-    """``factor`` after an accepted step of error ``norm`` (Hairer's PI form, see
-    :class:`~aeroharvest.integrators.tableaus.StepControl`); moves ``err_old`` on."""
-    return [
-        f"{indent}quotient = norm**alpha / err_old**beta / safety",
-        f"{indent}factor = 1.0 / max(smallest, min(largest, quotient))",
-        f"{indent}if rejected_last:",
-        f"{indent}    factor = min(factor, 1.0)",
-        f"{indent}err_old = max(norm, 1e-4)",
-        f"{indent}rejected_last = False",
-    ]
-
-
-def rejected_factor_lines(indent: str) -> list[str]:
-    return [
-        f"{indent}factor = 1.0 / min(largest, norm**alpha / safety)",
-        f"{indent}rejected_last = True",
-    ]

@@ -4,6 +4,11 @@ the derivatives of many states.
 
 from __future__ import annotations
 
+from aeroharvest.integrators.codegen.control import (
+    controller_of,
+    cut_factor_lines,
+    error_norm_lines,
+)
 from aeroharvest.integrators.codegen.rhs import (
     HEADER,
     decorator,
@@ -14,14 +19,13 @@ from aeroharvest.integrators.codegen.rhs import (
     unpack_lines,
 )
 from aeroharvest.integrators.codegen.steps import (
-    accepted_factor_lines,
     check_lines,
     combination,
-    controller_constants,
     crossing_lines,
-    error_norm_lines,
+    end_lines,
     locate_lines,
-    rejected_factor_lines,
+    moved_lines,
+    piece_lines,
     save_lines,
     stage_lines,
     stage_names,
@@ -56,25 +60,14 @@ def fixed_step_source(
             ],
         ]
     else:  # cut the step at every surface it crosses, then finish it to the grid
-        inner = body + "    "
-        advance = [
-            f"{body}left = dt",
-            f"{body}t_now = t0 + (step - 1) * dt",
-            f"{body}for piece_source in range(64):",
-            f"{inner}hh = left",
-            *step_lines(tableau, field, inner, "hh", False),
-            *crossing_lines(field, inner),
-            f"{inner}if crossed < 0:",
-            *[f"{inner}    y{j} = z{j}" for j in range(n)],
-            f"{inner}    break",
-            *locate_lines(tableau, field, inner, False),
-            *[f"{inner}y{j} = z{j}" for j in range(n)],
-            *rhs_lines(field, "y", "f", inner),
-            f"{inner}left = left - tau",
-            f"{inner}t_now = t_now + tau",
-            f"{inner}if left <= 0.0:",
-            f"{inner}    break",
-        ]
+        advance = piece_lines(
+            tableau,
+            field,
+            body,
+            lambda indent, _length: end_lines(field, indent),
+            start="t0 + (step - 1) * dt",
+            whole=lambda indent: moved_lines(field, indent),
+        )
     out = [
         *HEADER,
         "",
@@ -119,7 +112,6 @@ def adaptive_source(tableau: Tableau, field: VectorField, cache: bool = True) ->
     n = field.size
     body = "        "
     inner = body + "    "
-    pi = tableau.control is not None
     norm = error_norm_lines(tableau, n, body)
     cut = []
     if not field.smooth:
@@ -135,14 +127,7 @@ def adaptive_source(tableau: Tableau, field: VectorField, cache: bool = True) ->
             f"{inner}h = tau",
             f"{inner}last = last and not cut",
         ]
-    if pi:
-        grow = accepted_factor_lines(inner)
-        shrink = rejected_factor_lines(inner)
-        constants = controller_constants(tableau)
-    else:
-        grow = [f"{inner}factor = 5.0 if norm == 0.0 else min(5.0, max(0.2, 0.9 * norm**exponent))"]
-        shrink = [f"{inner}factor = max(0.2, 0.9 * norm**exponent)"]
-        constants = [f"    exponent = -1.0 / {float(tableau.error_order)!r}"]
+    controller = controller_of(tableau)
     if tableau.fsal:  # the last stage is f(z) (but on the start's pieces after a cut)
         last_stage = stage_names(tableau)[-1]
         new_slope = [f"{inner}f{j} = {last_stage}{j}" for j in range(n)]
@@ -155,9 +140,6 @@ def adaptive_source(tableau: Tableau, field: VectorField, cache: bool = True) ->
             ]
     else:
         new_slope = rhs_lines(field, "y", "f", inner)
-    accepted_h = []
-    if not field.smooth:
-        accepted_h = [f"{inner}if cut:", f"{inner}    factor = proposal / h"]
     out = [
         *HEADER,
         "",
@@ -184,7 +166,7 @@ def adaptive_source(tableau: Tableau, field: VectorField, cache: bool = True) ->
         *check_lines(n, "    "),
         "    h = min(first_step, max_step, t_end - t0)",
         "    min_step = 1e-12 * max(1.0, abs(t_end))",
-        *constants,
+        *controller.setup_lines(),
         "    steps = 0",
         "    while status == 0 and t < t_end:",
         f"{body}if steps >= max_steps:",
@@ -209,11 +191,11 @@ def adaptive_source(tableau: Tableau, field: VectorField, cache: bool = True) ->
         f"{inner}    fs = _grow(fs, capacity)",
         *save_lines(n, inner, "saved", "t"),
         f"{inner}saved += 1",
-        *grow,
-        *accepted_h,
+        *controller.accepted_lines(inner),
+        *([] if field.smooth else cut_factor_lines(inner)),
         f"{body}else:",
         f"{inner}rejected += 1",
-        *shrink,
+        *controller.rejected_lines(inner),
         f"{body}h = min(h * factor, max_step)",
         f"{body}if h < min_step and t < t_end:",
         f"{body}    status = 4",
@@ -260,9 +242,14 @@ def dense_source(tableau: Tableau, field: VectorField, cache: bool = True) -> st
     a step never crosses a surface, it ends on one, and its interpolant is that of the start side's
     smooth motion, as the located step itself is.
     """
+    if tableau.dense_weights is None:
+        raise ValueError(f"{tableau.name} has no dense output")
     n = field.size
     s = tableau.stages
-    extra = 0 if tableau.dense_matrix is None else tableau.dense_matrix.shape[0]
+    dense = tableau.dense_matrix
+    # the extra stages' rows of A, over all the stages before them
+    rows = [] if dense is None else [dense[e, : s + e] for e in range(dense.shape[0])]
+    extra = len(rows)
     names = stage_names(tableau) + [f"k{i}_" for i in range(s, s + extra)]
     body = "        "
     pieces = not field.smooth
@@ -271,8 +258,7 @@ def dense_source(tableau: Tableau, field: VectorField, cache: bool = True) -> st
         lines += side_lines(field, body)
     lines += rhs_lines(field, "y", "f", body)
     lines += stage_lines(tableau, field, body, "h", sides=pieces)
-    for e in range(extra):
-        row = tableau.dense_matrix[e, : s + e]
+    for e, row in enumerate(rows):
         lines += [f"{body}x{j} = y{j} + h * {combination(row, names, j)}" for j in range(n)]
         lines += rhs_lines(field, "x", names[s + e], body, pieces)
     degree = tableau.dense_weights.shape[1]
