@@ -38,7 +38,7 @@ import numpy as np
 
 from aeroharvest.integrators import codegen
 from aeroharvest.integrators.kernels import STATUS_MESSAGES, SUCCESS
-from aeroharvest.integrators.settings import IntegratorSettings
+from aeroharvest.integrators.settings import IntegratorSettings, given
 from aeroharvest.integrators.step_stability import check_fixed_step
 from aeroharvest.integrators.tableaus import RK4, TABLEAUS
 from aeroharvest.integrators.vector_field import FieldStack, VectorField
@@ -215,11 +215,11 @@ def integrate_batch_adaptive(
         _lanes_last("parameters", stack.parameters, m, stack.parameters.shape[1:]),
         _lanes_last("y0s", y0_values, m, (n,)),
         float(t_end),
-        float(settings.rtol),
-        float(settings.atol),
+        float(given(settings.rtol, "rtol")),
+        float(given(settings.atol, "atol")),
         float(first),
         largest,
-        int(settings.max_steps),
+        int(given(settings.max_steps, "max_steps")),
         bounds,
         int(block),
     )

@@ -4,6 +4,7 @@ as the independent reference."""
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -11,7 +12,12 @@ from scipy.integrate import solve_ivp
 
 from aeroharvest import _display
 from aeroharvest.integrators import codegen, kernels
-from aeroharvest.integrators.settings import ADAPTIVE, DEFAULT_MAX_STEPS, IntegratorSettings
+from aeroharvest.integrators.settings import (
+    ADAPTIVE,
+    DEFAULT_MAX_STEPS,
+    IntegratorSettings,
+    given,
+)
 from aeroharvest.integrators.step_stability import check_adaptive, check_fixed_step
 from aeroharvest.integrators.tableaus import TABLEAUS
 from aeroharvest.integrators.vector_field import VectorField
@@ -97,7 +103,8 @@ class Trajectory:
     @property
     def dense_order(self) -> int:
         """Order of :meth:`interpolate` (3 for the cubic Hermite)."""
-        return TABLEAUS[self.method].dense_order if self.interpolant == "dense" else 3
+        order = TABLEAUS[self.method].dense_order if self.interpolant == "dense" else None
+        return 3 if order is None else order
 
     def dense_coefficients(self, steps: np.ndarray) -> np.ndarray:
         """The interpolant on each step ``k`` of ``steps`` (between samples ``k`` and ``k + 1``).
@@ -111,7 +118,7 @@ class Trajectory:
             raise ParameterError(
                 f"steps must lie in 0 .. {len(self.t) - 2} (the trajectory's intervals)"
             )
-        if self.interpolant == "dense":
+        if self.interpolant == "dense" and self.field is not None:
             kernel = codegen.dense_kernel(TABLEAUS[self.method], self.field)
             matrix, vectors, parameters = _arguments(self.field)
             return kernel(
@@ -236,14 +243,15 @@ def integrate(
         every = 1 if save_every is None else save_every
         if isinstance(every, bool) or not isinstance(every, int | np.integer) or every < 1:
             raise ParameterError(f"save_every = {save_every!r}: a whole number >= 1 is required")
-        n_steps = steps_for(t_end, settings.dt)
-        check_fixed_step(TABLEAUS["rk4"], field.matrix, settings.dt)
+        dt = given(settings.dt, "dt")
+        n_steps = steps_for(t_end, dt)
+        check_fixed_step(TABLEAUS["rk4"], field.matrix, dt)
         # Only the states are kept; the slopes are recomputed (same bits) when they are used.
         kernel = codegen.fixed_step_kernel(
             TABLEAUS["rk4"], field, derivatives=False, fma=settings.fma
         )
         t, y, _, status, saved = kernel(
-            *_arguments(field), y0, 0.0, float(settings.dt), n_steps, int(every), bounds
+            *_arguments(field), y0, 0.0, float(dt), n_steps, int(every), bounds
         )
         return Trajectory(
             t=t[:saved],
@@ -251,7 +259,7 @@ def integrate(
             status=int(status),
             message=kernels.STATUS_MESSAGES[int(status)],
             method="rk4",
-            steps=int(round(t[saved - 1] / settings.dt)),
+            steps=int(round(t[saved - 1] / dt)),
             field=field,
         )
     if save_every is not None:
@@ -262,18 +270,19 @@ def integrate(
     first = settings.first_step if settings.first_step is not None else min(1e-2, t_end)
     largest = float(settings.max_step if settings.max_step is not None else np.inf)
     if settings.method in ADAPTIVE:
-        check_adaptive(field.matrix, t_end, settings.max_steps, settings.method.upper())
+        max_steps = given(settings.max_steps, "max_steps")
+        check_adaptive(field.matrix, t_end, max_steps, settings.method.upper())
         kernel = codegen.adaptive_kernel(TABLEAUS[settings.method], field, fma=settings.fma)
         t, y, f, status, saved, rejected = kernel(
             *_arguments(field),
             y0,
             0.0,
             float(t_end),
-            float(settings.rtol),
-            float(settings.atol),
+            float(given(settings.rtol, "rtol")),
+            float(given(settings.atol, "atol")),
             float(first),
             largest,
-            int(settings.max_steps),
+            int(max_steps),
             bounds,
         )
         return Trajectory(
@@ -358,7 +367,20 @@ def flow(
     return Flow(y=y, derivative=f, tangent=v, status=int(status))
 
 
-def _scipy_events(field: VectorField, bounds: np.ndarray, crossed: dict[int, int]):
+@dataclass(frozen=True)
+class _Event:
+    """A terminal event of ``solve_ivp``: ``value(t, y)`` crossing zero in ``direction`` (-1, +1,
+    or 0 for either), with the attributes SciPy reads from an event function."""
+
+    value: Callable[[float, np.ndarray], float]
+    direction: float
+    terminal: bool = True
+
+    def __call__(self, t: float, y: np.ndarray) -> float:
+        return self.value(t, y)
+
+
+def _scipy_events(field: VectorField, bounds: np.ndarray, crossed: dict[int, int]) -> list[_Event]:
     """The run's terminal events: leaving the bounds, and each switching surface of ``field``.
 
     ``crossed`` maps a surface just crossed to the direction it was crossed in; it is not watched
@@ -366,22 +388,18 @@ def _scipy_events(field: VectorField, bounds: np.ndarray, crossed: dict[int, int
     """
     finite = np.isfinite(bounds)
 
-    def out_of_bounds(_t, y):
+    def out_of_bounds(_t: float, y: np.ndarray) -> float:
         if not finite.any():
             return 1.0
         return float(np.min(bounds[finite] - np.abs(y[finite])))
 
-    out_of_bounds.terminal = True
-    out_of_bounds.direction = -1  # leaving the bounds, not coming back in
-    events = [out_of_bounds]
+    events = [_Event(out_of_bounds, direction=-1)]  # leaving the bounds, not coming back in
     for c, (k, value) in enumerate(field.switches()):
 
-        def surface(_t, y, k=k, value=value):
+        def surface(_t: float, y: np.ndarray, k: int = k, value: float = value) -> float:
             return float(y[k] - value)
 
-        surface.terminal = True
-        surface.direction = -crossed[c] if c in crossed else 0
-        events.append(surface)
+        events.append(_Event(surface, direction=-crossed[c] if c in crossed else 0))
     return events
 
 

@@ -8,6 +8,7 @@ everywhere, never silently ignored.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
+from typing import TypeVar
 
 from aeroharvest.validation import ParameterError, check_bool, check_choice, check_range
 
@@ -21,6 +22,17 @@ DEFAULT_DT = 0.02
 DEFAULT_RTOL = 1e-10
 DEFAULT_ATOL = 1e-12
 DEFAULT_MAX_STEPS = 50_000_000
+
+_Option = TypeVar("_Option")
+
+
+def given(value: _Option | None, name: str) -> _Option:
+    """An option that :class:`IntegratorSettings` filled in, read where it applies (RK4's ``dt``,
+    an adaptive method's tolerances and ``max_steps``): validation sets every option that applies
+    to the method, so ``None`` here is a caller's error, not a user's."""
+    if value is None:
+        raise ValueError(f"{name} is not set: it does not apply to the settings' method")
+    return value
 
 
 @dataclass(frozen=True, kw_only=True)

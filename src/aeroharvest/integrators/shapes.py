@@ -114,7 +114,7 @@ class Shape:
     ) -> complex:
         """``D^m phi(at)[d_1, ..., d_m]``, each direction one component per state."""
         product = np.prod([d[0] for d in directions])
-        return complex(self.derivative(at[0], len(directions))) * product
+        return complex(complex(self.derivative(at[0], len(directions))) * product)
 
     def switches(self) -> tuple[float, ...]:
         """Values of ``x`` where ``phi`` is not smooth, from :meth:`switch_sources`."""

@@ -9,6 +9,7 @@ harvester present or not in all), as the points of a sweep do.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,18 +21,34 @@ from aeroharvest.model.system import assemble_state_matrix, section_loads
 
 _FIELDS = LinearLoads.FIELDS
 
+#: ``(X0, X1, X2)`` of ``X(U) = X0 + U X1 + U^2 X2``.
+Coefficients = tuple[np.ndarray, np.ndarray, np.ndarray]
 
-def _append_constant(coefficients: dict, stacked: LinearLoads) -> dict:
+
+def _coefficients(parts: Iterable[np.ndarray]) -> Coefficients:
+    """The three coefficients ``parts`` (exactly three) as a :data:`Coefficients`."""
+    c0, c1, c2 = parts
+    return c0, c1, c2
+
+
+def _harvesters(cases: list[Case]) -> list[Harvester]:
+    """The cases' harvesters: every case has one, or none has (they share one state layout)."""
+    return [case.harvester for case in cases if case.harvester is not None]
+
+
+def _append_constant(
+    coefficients: dict[str, Coefficients], stacked: LinearLoads
+) -> dict[str, Coefficients]:
     """Append a speed-independent part (its loads stacked over the cases) to stacked coefficients,
     as :func:`aeroharvest.model.system._append` does for one case."""
     part = {name: getattr(stacked, name) for name in _FIELDS}
-    out = {}
+    out: dict[str, Coefficients] = {}
     for name in ("mass", "damping", "stiffness"):
         c0, c1, c2 = coefficients[name]
         out[name] = (c0 + part[name], c1, c2)
     for name, axis in (("output", -1), ("input_displacement", -2), ("input_velocity", -2)):
         zero = np.zeros_like(part[name])
-        out[name] = tuple(
+        out[name] = _coefficients(
             np.concatenate([c, p], axis=axis)
             for c, p in zip(coefficients[name], (part[name], zero, zero), strict=True)
         )
@@ -44,7 +61,7 @@ def _append_constant(coefficients: dict, stacked: LinearLoads) -> dict:
         if p is not None:
             block[:, m:, m:] = p
         dynamics.append(block)
-    out["dynamics"] = tuple(dynamics)
+    out["dynamics"] = _coefficients(dynamics)
     return out
 
 
@@ -52,7 +69,7 @@ def _append_constant(coefficients: dict, stacked: LinearLoads) -> dict:
 class ImpedanceStack:
     """Coefficients ``X(U) = X0 + U X1 + U^2 X2`` of every matrix, stacked over cases."""
 
-    coefficients: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
+    coefficients: dict[str, Coefficients]
 
     @classmethod
     def from_cases(cls, cases: list[Case]) -> ImpedanceStack:
@@ -79,13 +96,12 @@ class ImpedanceStack:
                 }
             )
         coefficients = {
-            name: tuple(np.array([e[name][k] for e in expansions])[index] for k in range(3))
+            name: _coefficients(np.array([e[name][k] for e in expansions])[index] for k in range(3))
             for name in _FIELDS
         }
-        if cases[0].harvester is not None:
-            coefficients = _append_constant(
-                coefficients, Harvester.stacked_loads([case.harvester for case in cases])
-            )
+        harvesters = _harvesters(cases)
+        if harvesters:
+            coefficients = _append_constant(coefficients, Harvester.stacked_loads(harvesters))
         return cls(coefficients)
 
     def __len__(self) -> int:
@@ -93,16 +109,18 @@ class ImpedanceStack:
 
     def take(self, index: np.ndarray) -> ImpedanceStack:
         """The sub-stack of the cases ``index``."""
-        return ImpedanceStack({k: tuple(c[index] for c in v) for k, v in self.coefficients.items()})
+        return ImpedanceStack(
+            {k: _coefficients(c[index] for c in v) for k, v in self.coefficients.items()}
+        )
 
-    def state_matrix_coefficients(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def state_matrix_coefficients(self) -> Coefficients:
         """``(A0, A1, A2)`` stacked over cases, ``A(U) = A0 + U A1 + U^2 A2``.
 
         The mass matrix does not depend on ``U``, so each coefficient of ``A`` is the one assembly
         (:func:`assemble_state_matrix`) applied to the matching coefficient of the loads.
         """
         inverse_mass = np.linalg.inv(self.coefficients["mass"][0])
-        return tuple(
+        return _coefficients(
             assemble_state_matrix(
                 LinearLoads(**{name: value[k] for name, value in self.coefficients.items()}),
                 kinematics=(k == 0),
@@ -211,8 +229,9 @@ def state_matrices(cases: list[Case], speeds) -> np.ndarray:
     )
     sections = [section_loads(*section_of[0][s], u) for s, u in where]
     loads = {name: np.array([getattr(x, name) for x in sections])[index] for name in _FIELDS}
-    if cases[0].harvester is not None:
-        part = Harvester.stacked_loads([case.harvester for case in cases])
+    harvesters = _harvesters(cases)
+    if harvesters:
+        part = Harvester.stacked_loads(harvesters)
         m, k = loads["dynamics"].shape[-1], part.dynamics.shape[-1]
         dynamics = np.zeros((len(cases), m + k, m + k))
         dynamics[:, :m, :m] = loads["dynamics"]

@@ -57,7 +57,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 from math import factorial
 from numbers import Real
-from typing import ClassVar
+from typing import ClassVar, SupportsInt
 
 import numpy as np
 
@@ -78,7 +78,13 @@ def check_states(value: object) -> int:
 
     A whole float (``6.0``, as a sweep passes its values) is taken as that integer.
     """
-    if isinstance(value, bool) or not isinstance(value, Real) or not np.isfinite(float(value)):
+    # every real number type of Python and NumPy converts with __int__ (Fraction since 3.11)
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, Real)
+        or not isinstance(value, SupportsInt)
+        or not np.isfinite(float(value))
+    ):
         raise ParameterError(
             f"aero.states = {value!r} must be a whole number of inflow states from 1 to "
             f"{MAX_STATES}"
@@ -116,7 +122,10 @@ def _exact_inverse(matrix: list[list[Fraction]]) -> list[list[Fraction]]:
 
 def _product(left: list[list[Fraction]], right: list[list[Fraction]]) -> list[list[Fraction]]:
     n, m, p = len(left), len(right), len(right[0])
-    return [[sum(left[i][k] * right[k][j] for k in range(m)) for j in range(p)] for i in range(n)]
+    return [
+        [sum((left[i][k] * right[k][j] for k in range(m)), Fraction(0)) for j in range(p)]
+        for i in range(n)
+    ]
 
 
 def _modal_basis(inverse: np.ndarray, drive: np.ndarray, readout: np.ndarray) -> np.ndarray:

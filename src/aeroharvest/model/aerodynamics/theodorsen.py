@@ -216,8 +216,8 @@ class TheodorsenAerodynamics:
             # p -> infinity, C -> 1/2; every circulatory term carries a factor U.
             value = mass * s**2 + 0j
             return value, 2.0 * mass * s + 0j, d1 * s - 0.5 * np.outer(w1, q_v) * s
-        c, dc = generalized_theodorsen_function(s / speed)
-        c, dc = complex(c), complex(dc)
+        theodorsen, slope = generalized_theodorsen_function(s / speed)
+        c, dc = complex(theodorsen), complex(slope)
         downwash = q_v * s + speed * q_d1
         value = mass * s**2 + speed * d1 * s - c * speed * np.outer(w1, downwash)
         d_s = 2.0 * mass * s + speed * d1 - c * speed * np.outer(w1, q_v)
