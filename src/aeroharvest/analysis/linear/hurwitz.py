@@ -274,6 +274,30 @@ def _hurwitz_determinants(pencil, leading, speeds, roots):
     return out
 
 
+@_jit
+def _interpolate_coefficients(speed, node, barycentric, at_nodes, share, coefficients):
+    """``coefficients`` at ``speed`` from their values ``at_nodes`` at a segment's Chebyshev
+    points ``node`` (the barycentric formula of the second kind, weights ``barycentric``; a
+    node's own values where ``speed`` is one). ``share``: work space, one per node."""
+    nodes = node.shape[0]
+    exact = -1
+    total = 0.0
+    for i in range(nodes):
+        if speed == node[i]:
+            exact = i
+        else:
+            share[i] = barycentric[i] / (speed - node[i])
+            total += share[i]
+    for m in range(coefficients.shape[0]):
+        if exact >= 0:
+            coefficients[m] = at_nodes[exact, m]
+        else:
+            acc = 0.0
+            for i in range(nodes):
+                acc += share[i] * at_nodes[i, m]
+            coefficients[m] = acc / total
+
+
 #: What ended a case's scan (:func:`first_sign_change`).
 SIGN_CHANGE, DIVERGENCE, NOT_STABLE_AT_START = 0, 1, 2
 
@@ -353,22 +377,7 @@ def _first_sign_change(pencil, leading, grid, sign, degree, segment, test_start,
             for h in range(g, end + 1):
                 if h == g and h != 0:
                     continue  # the segment's first speed ended the previous one
-                exact = -1
-                total = 0.0
-                for i in range(nodes):
-                    if grid[h] == node[i]:
-                        exact = i
-                    else:
-                        share[i] = barycentric[i] / (grid[h] - node[i])
-                        total += share[i]
-                for m in range(n + 1):
-                    if exact >= 0:
-                        coefficients[m] = at_nodes[exact, m]
-                    else:
-                        acc = 0.0
-                        for i in range(nodes):
-                            acc += share[i] * at_nodes[i, m]
-                        coefficients[m] = acc / total
+                _interpolate_coefficients(grid[h], node, barycentric, at_nodes, share, coefficients)
                 coefficients[n] = leading[c]
                 if not coefficients[0] > 0.0:  # also for nan
                     lower[c] = max(h - 1, 0)
