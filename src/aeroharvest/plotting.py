@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.figure import Figure
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 # Figures are built on matplotlib's object API and saved directly: no pyplot, no backend is chosen
 # or changed, so importing this module leaves a user's interactive session alone.
@@ -66,7 +71,7 @@ def label(name: str) -> str:
 
 
 def plot_time_histories(
-    panels: list[tuple[str, object]], variable: str, path: str | Path, title: str = ""
+    panels: Sequence[tuple[str, xr.Dataset]], variable: str, path: str | Path, title: str = ""
 ) -> Path:
     """One row per ``(caption, dataset)``: ``variable`` against time (a paper-style figure)."""
     fig, axes = _figure(len(panels), 1, figsize=(7, 2.4 * len(panels)), sharex=True, squeeze=False)

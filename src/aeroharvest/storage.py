@@ -264,10 +264,12 @@ class StoreLock:
         try:
             import fcntl
         except ImportError:  # no flock (Windows): exclusive creation, no take-over
-            fcntl = None
+            has_flock = False
+        else:
+            has_flock = True
         self.path.parent.mkdir(parents=True, exist_ok=True)
         while True:
-            flags = os.O_RDWR | os.O_CREAT | (0 if fcntl else os.O_EXCL)
+            flags = os.O_RDWR | os.O_CREAT | (0 if has_flock else os.O_EXCL)
             try:
                 fd = os.open(self.path, flags, 0o666)
             except FileExistsError:
@@ -275,7 +277,7 @@ class StoreLock:
                     f"{self.what} is in use by another run (lock file {self.path}); wait for it, "
                     f"or delete the lock file if no run is left"
                 ) from None
-            if fcntl is None:
+            if not has_flock:
                 break
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)

@@ -20,10 +20,11 @@ import dataclasses
 from collections.abc import Mapping
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
+from typing import Any, TypedDict
 
 from aeroharvest.model.aerodynamics import (
     AERODYNAMIC_MODELS,
+    Aerodynamics,
     PetersAerodynamics,
     QuasiSteadyAerodynamics,
     TheodorsenAerodynamics,
@@ -40,6 +41,20 @@ from aeroharvest.validation import ParameterError, check_choice
 AERO_MODELS = tuple(model.model_name for model in AERODYNAMIC_MODELS)
 #: Prefix of the keys of R.T. Jones' Wagner approximation (``aero.wagner_A1`` is ``wagner.A1``).
 WAGNER = "wagner_"
+
+#: Values of one section's keys as a caller or a case file gives them: of any type here, each
+#: checked by the dataclass that takes it (the parts validate their fields on construction).
+SectionValues = dict[str, Any]
+
+
+class _CaseParts(TypedDict, total=False):
+    """The parts of a case that :func:`with_values` replaces, by :class:`Case` field."""
+
+    structure: Structure
+    aero: Aerodynamics
+    harvester: Harvester | None
+    stiffness: StiffnessNonlinearity
+    initial: InitialConditions
 
 
 def _fields(cls) -> dict[str, bool]:
@@ -214,7 +229,9 @@ def value_of(case: Case, key: str) -> Any:
                 allowed=tuple(f"aero.{k}" for k in _model_keys(type(case.aero))),
             )
         if name.startswith(WAGNER):
-            return getattr(case.aero.wagner, name.removeprefix(WAGNER))  # type: ignore[union-attr]
+            # only the unsteady model has wagner_* keys (checked just above)
+            assert isinstance(case.aero, UnsteadyAerodynamics)
+            return getattr(case.aero.wagner, name.removeprefix(WAGNER))
         return getattr(case.aero, name)
     part = _part(case, section)
     if part is None:
@@ -228,8 +245,8 @@ def _part(case: Case, section: str):
     return getattr(case, section)
 
 
-def _grouped(values: Mapping[str, object]) -> dict[str, dict[str, object]]:
-    by_section: dict[str, dict[str, object]] = {}
+def _grouped(values: Mapping[str, object]) -> dict[str, SectionValues]:
+    by_section: dict[str, SectionValues] = {}
     for key, value in values.items():
         section, name = check_key(key)
         by_section.setdefault(section, {})[name] = value
@@ -273,7 +290,7 @@ def _check_model_keys(model: str, given: Mapping[str, object], source: str) -> N
                 )
 
 
-def _aerodynamics(model: str, given: Mapping[str, object]):
+def _aerodynamics(model: str, given: Mapping[str, Any]) -> Aerodynamics:
     """The aerodynamic model ``model`` from its ``aero`` keys (``model`` itself left out)."""
     keys = dict(given)
     wagner = {k.removeprefix(WAGNER): keys.pop(k) for k in list(keys) if k.startswith(WAGNER)}
@@ -286,7 +303,7 @@ def _aerodynamics(model: str, given: Mapping[str, object]):
     return TheodorsenAerodynamics(**keys)
 
 
-def _aero_with(aero, given: Mapping[str, object], source: str):
+def _aero_with(aero: Aerodynamics, given: Mapping[str, Any], source: str) -> Aerodynamics:
     """``aero`` with the ``aero`` keys ``given``; a new ``model`` starts from ``mu`` and ``a``."""
     changes = dict(given)
     model = aero.model_name
@@ -297,6 +314,8 @@ def _aero_with(aero, given: Mapping[str, object], source: str):
         return _aerodynamics(model, {"mu": aero.mu, "a": aero.a, **changes})
     wagner = {k.removeprefix(WAGNER): changes.pop(k) for k in list(changes) if k.startswith(WAGNER)}
     if wagner:
+        # _check_model_keys let Wagner keys through for the unsteady model alone
+        assert isinstance(aero, UnsteadyAerodynamics)
         changes["wagner"] = dataclasses.replace(aero.wagner, **wagner)
     return dataclasses.replace(aero, **changes) if changes else aero
 
@@ -342,7 +361,7 @@ def with_values(
         raise ParameterError(f"case = {case!r} must be a Case", field="case", value=case)
     given = _grouped(values or {})
     source = case.name
-    parts: dict[str, object] = {}
+    parts: _CaseParts = {}
     if "structure" in given:
         parts["structure"] = dataclasses.replace(case.structure, **given["structure"])
     if "aero" in given:
@@ -352,7 +371,7 @@ def with_values(
     elif "harvester" in given:
         if case.harvester is None:
             _required("harvester", given["harvester"], source)
-            parts["harvester"] = Harvester(**given["harvester"])  # type: ignore[arg-type]
+            parts["harvester"] = Harvester(**given["harvester"])
         else:
             parts["harvester"] = dataclasses.replace(case.harvester, **given["harvester"])
     degrees = {

@@ -207,7 +207,7 @@ def time_history_figure(data: StudyData, out: Path, variable: str, k: int) -> li
         f"kappa = {change['kappa']:g}, lambda = {change['lam']:g}, "
         f"U = {data.history_speeds[k]:.5f} (Hopf speed of the linear section)"
     )
-    panels: list[tuple[str, object]] = [
+    panels: list[tuple[str, xr.Dataset]] = [
         (
             f"(a) linear, {caption}",
             xr.Dataset({variable: ("time", linear[variable])}, coords={"time": linear["t"]}),

@@ -275,7 +275,7 @@ class CycleBranch(Outcome):
         import xarray as xr
 
         labels = self.case.state_labels
-        data = {
+        data: dict[str, tuple[str | tuple[str, ...], np.ndarray]] = {
             "value": ("point", self.values()),
             "period": ("point", np.array([p.period for p in self.points])),
             "stable": ("point", np.array([int(p.stable) for p in self.points])),

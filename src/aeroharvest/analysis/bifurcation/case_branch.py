@@ -43,6 +43,8 @@ def _start_from_cycle(
         raise ParameterError(
             f"start: the limit cycle's status is {start.status!r}: a closed cycle is needed"
         )
+    # a closed cycle has its period and its states over that period
+    assert start.period is not None and start.cycle_y is not None
     case = axis.case
     n, m = len(case.state_labels), settings.segments
     value0 = start.speed if axis.is_speed else axis.value
@@ -74,6 +76,9 @@ def _start_from_hopf(hopf_point: HopfPoint, settings: ContinuationSettings) -> _
             f"start = 'hopf': the Hopf point is {hopf_point.criticality} ("
             f"{hopf_point.message}); start from a cycle found by lco instead"
         )
+    # a point found has its value, its frequency and its critical eigenvector
+    assert hopf_point.value is not None and hopf_point.frequency is not None
+    assert hopf_point.q is not None
     m = settings.segments
     side = np.sign(hopf_point.amplitude_coefficient)
     value0 = hopf_point.value + side * settings.start_offset * max(abs(hopf_point.value), 1.0)

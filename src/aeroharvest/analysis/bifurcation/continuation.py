@@ -220,9 +220,11 @@ class Continuation:
         before, after = indicators(base), indicators(new)
         for kind in BIFURCATIONS:
             if before[kind] * after[kind] < 0:
-                found = self.locate(
-                    base, ds, lambda x, kind=kind: indicators(x)[kind], before[kind], after[kind]
-                )
+
+                def test(node: _Node, kind: str = kind) -> float:
+                    return indicators(node)[kind]
+
+                found = self.locate(base, ds, test, before[kind], after[kind])
                 if found is not None:
                     point = self.point_of(found, kind)
                     self.bifurcations.append(Bifurcation(type=kind, point=point))

@@ -77,7 +77,10 @@ class ParameterAxis:
 
     def speed_at(self, value: float) -> float:
         """The speed of the system at ``value``."""
-        return float(value) if self.is_speed else float(self.speed)
+        if self.is_speed:
+            return float(value)
+        assert self.speed is not None  # a key other than the speed comes with its speed
+        return float(self.speed)
 
     def system(self, value: float) -> AeroelasticSystem:
         """The assembled system at ``value`` (cached for a handful of values)."""

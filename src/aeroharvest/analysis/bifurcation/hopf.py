@@ -25,13 +25,15 @@ A non-smooth case (freeplay) has no Lyapunov coefficient: the result says so.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TypedDict
 
 import numpy as np
+import numpy.typing as npt
 from scipy.optimize import brentq
 
 from aeroharvest import display
 from aeroharvest.analysis.bifurcation.families import ParameterAxis
-from aeroharvest.analysis.linear.common import FlutterSettings, LinearFlutter
+from aeroharvest.analysis.linear.common import FlutterSettings, LinearFlutter, flutter_point
 from aeroharvest.analysis.linear.dispatch import linear_flutter
 from aeroharvest.analysis.linear.eigenvalues import eigenvalues_of_stack, oscillatory_growth
 from aeroharvest.integrators import VectorField
@@ -45,13 +47,16 @@ CRITICALITIES = ("supercritical", "subcritical", "degenerate", "not-smooth")
 #: |l1| below this part of the size of its three contributions counts as zero.
 DEGENERATE = 1e-9
 
+#: A complex vector (the critical eigenvectors).
+ComplexVector = npt.NDArray[np.complexfloating]
 
-def _inverse_iteration(matrix: np.ndarray, shift: complex, steps: int = 3) -> np.ndarray:
+
+def _inverse_iteration(matrix: np.ndarray, shift: complex, steps: int = 3) -> ComplexVector:
     """The eigenvector of ``matrix`` for the eigenvalue nearest ``shift`` (known accurately)."""
     n = matrix.shape[0]
     shifted = matrix - shift * np.eye(n)
     # a start with every component: the null vector is then the growing one
-    vector = np.linspace(1.0, 2.0, n) + 0.5j * np.cos(np.arange(n))
+    vector: ComplexVector = np.linspace(1.0, 2.0, n) + 0.5j * np.cos(np.arange(n))
     for _ in range(steps):
         try:
             vector = np.linalg.solve(shifted, vector)
@@ -63,7 +68,7 @@ def _inverse_iteration(matrix: np.ndarray, shift: complex, steps: int = 3) -> np
 
 def critical_eigenvectors(
     matrix: np.ndarray, frequency: float, normalise: int = 0
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[ComplexVector, ComplexVector]:
     """``q`` with ``A q = i omega q`` and component ``normalise`` equal to 1, and ``p`` with
     ``A^T p = -i omega p`` and ``conj(p) . q = 1``."""
     q = _inverse_iteration(matrix, 1j * frequency)
@@ -78,7 +83,7 @@ def critical_eigenvectors(
 
 
 def first_lyapunov_coefficient(
-    field: VectorField, frequency: float, q: np.ndarray, p: np.ndarray
+    field: VectorField, frequency: float, q: ComplexVector, p: ComplexVector
 ) -> tuple[float, float]:
     """Kuznetsov's ``l1`` at the equilibrium ``0`` of ``field`` (module docstring), and the size
     of its three contributions (to judge a zero)."""
@@ -248,14 +253,17 @@ def _critical(matrix: np.ndarray) -> complex:
     return complex(critical[0])
 
 
-def _hopf_in_key(axis: ParameterAxis, low: float, high: float, points: int):
+def _hopf_in_key(
+    axis: ParameterAxis, low: float, high: float, points: int
+) -> tuple[float, float] | None:
     """First crossing (either way) of the imaginary axis by an oscillatory mode in
-    ``[low, high]`` of a case key: a scan, then Brent on the critical real part."""
+    ``[low, high]`` of a case key: a scan, then Brent on the critical real part; the value and
+    the frequency there (None: no crossing)."""
     grid = np.linspace(low, high, points)
     growth = np.array([_critical(axis.state_matrix(v)).real for v in grid])
     crossing = np.nonzero(np.sign(growth[:-1]) != np.sign(growth[1:]))[0]
     if crossing.size == 0:
-        return None, None, HopfStatus.NOT_FOUND
+        return None
     k = int(crossing[0])
     value = brentq(
         lambda v: _critical(axis.state_matrix(v)).real,
@@ -265,10 +273,37 @@ def _hopf_in_key(axis: ParameterAxis, low: float, high: float, points: int):
         rtol=1e-15,
         maxiter=200,
     )
-    return float(value), abs(_critical(axis.state_matrix(value)).imag), HopfStatus.FOUND
+    return float(value), abs(_critical(axis.state_matrix(value)).imag)
 
 
-_UNFOUND = {
+class _Where(TypedDict):
+    """What a Hopf point is of: the case, the parameter and the speed."""
+
+    case: Case
+    parameter: str
+    speed: float | None
+
+
+class _Located(TypedDict):
+    """Where a Hopf point is: the parameter's value, the frequency and the crossing rate."""
+
+    value: float
+    frequency: float
+    crossing_rate: float
+
+
+class _Unfound(TypedDict):
+    """The numbers of a Hopf point that was not found: none."""
+
+    value: None
+    frequency: None
+    crossing_rate: None
+    first_lyapunov_coefficient: None
+    criticality: None
+    amplitude_coefficient: None
+
+
+_UNFOUND: _Unfound = {
     "value": None,
     "frequency": None,
     "crossing_rate": None,
@@ -337,7 +372,7 @@ def hopf(
             low, high = range
             settings = FlutterSettings(min_speed=low, max_speed=high)
         return hopf_of_flutter(case, linear_flutter(case, settings))
-    base = {"case": case, "parameter": axis.describe(), "speed": speed}
+    base: _Where = {"case": case, "parameter": axis.describe(), "speed": speed}
     if range is None:
         raise ParameterError(
             f"parameter {parameter!r} needs a range (low, high) to search", field="range"
@@ -345,13 +380,14 @@ def hopf(
     low, high = (check_range(f"{parameter} range", v) for v in range)
     if not high > low:
         raise ParameterError(f"range = {range!r}: LOW < HIGH is needed")
-    value, frequency, status = _hopf_in_key(axis, low, high, points)
-    if value is None:
+    located = _hopf_in_key(axis, low, high, points)
+    if located is None:
         message = (
             f"no oscillatory mode crosses the imaginary axis for {parameter} in "
             f"[{low:g}, {high:g}] at speed {speed:g}; widen the range"
         )
-        return HopfPoint(**base, **_UNFOUND, status=status, message=message)
+        return HopfPoint(**base, **_UNFOUND, status=HopfStatus.NOT_FOUND, message=message)
+    value, frequency = located
     return _classified(axis, base, value, frequency)
 
 
@@ -389,25 +425,27 @@ def hopf_of_flutter(case: Case, flutter: LinearFlutter) -> HopfPoint:
     if flutter.case != case:
         raise ParameterError("flutter: the linear flutter result of another case")
     axis = ParameterAxis(case)
-    base = {"case": case, "parameter": axis.describe(), "speed": None}
-    if flutter.speed is None:
+    base: _Where = {"case": case, "parameter": axis.describe(), "speed": None}
+    point = flutter_point(flutter)
+    if point is None:
         status = (
             HopfStatus.UNSTABLE_AT_START
             if flutter.status == FlutterStatus.UNSTABLE_AT_START
             else HopfStatus.NOT_FOUND
         )
         return HopfPoint(**base, **_UNFOUND, status=status, message=flutter.message)
-    return _classified(axis, base, flutter.speed, flutter.frequency)
+    speed, frequency = point
+    return _classified(axis, base, speed, frequency)
 
 
-def _classified(axis: ParameterAxis, base: dict, value: float, frequency: float) -> HopfPoint:
+def _classified(axis: ParameterAxis, base: _Where, value: float, frequency: float) -> HopfPoint:
     """The Hopf point at ``value`` (crossing at ``frequency``): ``sigma``, ``l1``, its type."""
     matrix = axis.state_matrix(value)
     system = axis.system(value)
     q, p = critical_eigenvectors(matrix, frequency, normalise=system.index("h"))
     sigma = float(np.real(np.vdot(p, axis.matrix_derivative(value) @ q)))
     field_ = axis.field(value)
-    found = {"value": float(value), "frequency": float(frequency), "crossing_rate": sigma}
+    found: _Located = {"value": float(value), "frequency": float(frequency), "crossing_rate": sigma}
     if axis.is_speed:  # the speed at the Hopf point is the point's value
         base = {**base, "speed": float(value)}
     if not field_.smooth:

@@ -292,6 +292,7 @@ class LimitCycle(Outcome):
         data = {}
         coords = {}
         if self.cycle_t is not None:
+            assert self.cycle_y is not None  # a closed period keeps its times and its states
             coords["time"] = self.cycle_t
             data = {lab: ("time", self.cycle_y[:, i]) for i, lab in enumerate(self.labels)}
         scalars = {k: v for k, v in self.to_dict().items() if k not in ("case", "settings")}

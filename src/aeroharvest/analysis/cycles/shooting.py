@@ -164,12 +164,19 @@ class ShootingOptions(Protocol):
     """What the shooting problem reads of its settings (:class:`ShootingSettings`, and the
     continuation's settings, have it)."""
 
-    segments: int
-    steps_per_segment: int
-    tableau: str
-    tolerance: float
-    max_iterations: int
-    parameter_scale: float | None
+    # read-only members, so that frozen dataclasses follow the protocol
+    @property
+    def segments(self) -> int: ...
+    @property
+    def steps_per_segment(self) -> int: ...
+    @property
+    def tableau(self) -> str: ...
+    @property
+    def tolerance(self) -> float: ...
+    @property
+    def max_iterations(self) -> int: ...
+    @property
+    def parameter_scale(self) -> float | None: ...
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -393,6 +400,7 @@ def newton(
         residual, jac, runs = found
         norm = float(np.max(np.abs(residual)))
         if not fixed_value:
+            assert arclength is not None  # the arclength row is given wherever the value is free
             x_ref, tau, ds = arclength
             arc = float(tau @ (x - x_ref) - ds)
             norm = max(norm, abs(arc))
@@ -414,7 +422,10 @@ def newton(
     if found is None:
         return None
     residual, jac, runs = found
-    extra = [] if fixed_value else [arclength[1] @ (x - arclength[0]) - arclength[2]]
+    extra = []
+    if not fixed_value:
+        assert arclength is not None
+        extra.append(arclength[1] @ (x - arclength[0]) - arclength[2])
     norm = float(np.max(np.abs(np.concatenate([residual, extra]))))
     if on_residual is not None:
         on_residual(norm)

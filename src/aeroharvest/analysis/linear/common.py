@@ -215,3 +215,12 @@ class LinearFlutter(Outcome):
             The 0-d variables of :meth:`to_xarray`.
         """
         return self.to_xarray().to_pandas()
+
+
+def flutter_point(result: LinearFlutter) -> tuple[float, float] | None:
+    """``(speed, frequency)`` of a flutter result, None where it found none: where Newton on
+    ``det Z(i omega, U) = 0`` starts for the same section with other aerodynamics."""
+    if result.speed is None:
+        return None
+    assert result.frequency is not None  # a flutter speed is found with its frequency
+    return result.speed, result.frequency

@@ -10,7 +10,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from aeroharvest.analysis.linear.common import FlutterSettings, LinearFlutter
+from aeroharvest.analysis.linear.common import FlutterSettings, LinearFlutter, flutter_point
 from aeroharvest.analysis.linear.divergence import divergence_of_stack, divergence_speeds
 from aeroharvest.analysis.linear.eigenvalues import EigenvalueSweep, check_speeds, track_modes
 from aeroharvest.analysis.linear.frequency_domain import (
@@ -137,7 +137,7 @@ def flutter_with_frequency_domain(
     """
     cases = list(cases)
     plain = dataclasses.replace(settings, compare_theodorsen=False)
-    results: list[LinearFlutter | None] = [None] * len(cases)
+    results: dict[int, LinearFlutter] = {}  # by position in cases: each is timed or framed
     timed = [i for i, case in enumerate(cases) if case.aero.time_domain]
     framed = [i for i, case in enumerate(cases) if not case.aero.time_domain]
     if timed:
@@ -153,16 +153,13 @@ def flutter_with_frequency_domain(
             i for i in timed if isinstance(cases[i].aero, UnsteadyAerodynamics | PetersAerodynamics)
         ]
         if compared:
-            starts = [
-                None if results[i].speed is None else (results[i].speed, results[i].frequency)
-                for i in compared
-            ]
+            starts = [flutter_point(results[i]) for i in compared]
             exact = theodorsen_flutter_batch(
                 [theodorsen_twin(cases[i]) for i in compared], plain, starts
             )
             for i, result in zip(compared, exact, strict=True):
                 results[i] = dataclasses.replace(results[i], exact_theodorsen_speed=result.speed)
-    return results
+    return [results[i] for i in range(len(cases))]
 
 
 def eigenvalue_sweep(case: Case, speeds: np.ndarray) -> EigenvalueSweep:

@@ -8,14 +8,25 @@ static loads).
 
 from __future__ import annotations
 
+from typing import Protocol
+
 import numpy as np
 
 from aeroharvest.analysis.linear.common import FlutterSettings
 from aeroharvest.model import AeroelasticSystem, Case
-from aeroharvest.model.impedance_stack import ImpedanceStack
 
 
-def divergence_of_stack(stack: ImpedanceStack, settings: FlutterSettings) -> np.ndarray:
+class StiffnessStack(Protocol):
+    """What :func:`divergence_of_stack` reads of a stack of cases: how many, and ``Z(0, U)`` of
+    each at its own speed (an :class:`~aeroharvest.model.impedance_stack.ImpedanceStack`, or
+    :class:`StaticStiffness` for the frequency-domain cases)."""
+
+    def __len__(self) -> int: ...
+
+    def static_stiffness(self, speed: np.ndarray) -> np.ndarray: ...
+
+
+def divergence_of_stack(stack: StiffnessStack, settings: FlutterSettings) -> np.ndarray:
     """First divergence speed per case (NaN if none): roots of ``det(Z0 + U^2 Z2) = 0``."""
     n = len(stack)
     z1 = stack.static_stiffness(np.ones(n))

@@ -33,7 +33,7 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from aeroharvest.analysis.linear.common import FlutterSettings, LinearFlutter
+from aeroharvest.analysis.linear.common import FlutterSettings, LinearFlutter, flutter_point
 from aeroharvest.analysis.linear.divergence import divergence_speeds
 from aeroharvest.analysis.linear.eigenvalues import (
     OSCILLATORY,
@@ -56,7 +56,10 @@ class _Section:
     """Structure + frequency-domain aerodynamics + harvester of one case, for many evaluations."""
 
     def __init__(self, case: Case):
+        # dispatched here for the frequency-domain model alone: exact Theodorsen
+        assert isinstance(case.aero, TheodorsenAerodynamics)
         self.case = case
+        self.aero = case.aero
         self.system = AeroelasticSystem(case)
         structure = case.structure
         self.structural = (
@@ -70,7 +73,7 @@ class _Section:
     def characteristic(self, s: complex, speed: float) -> tuple[complex, complex, complex, float]:
         """``det Z``, its derivatives in ``s`` and ``U``, and the size of its cancelling terms."""
         mass, damping, stiffness = self.structural
-        z, z_s, z_u = self.case.aero.impedance_derivatives(s, speed)
+        z, z_s, z_u = self.aero.impedance_derivatives(s, speed)
         z = z + mass * s**2 + damping * s + stiffness
         z_s = z_s + 2.0 * mass * s + damping
         if self.harvester is not None:
@@ -87,7 +90,7 @@ class _Section:
     def pk_matrix(self, speed: float, reduced_frequency: float) -> np.ndarray:
         """State matrix of the pencil with ``C`` frozen at ``reduced_frequency`` (complex)."""
         mass, damping, stiffness = self.structural
-        frozen = self.case.aero.frozen_loads(speed, reduced_frequency)
+        frozen = self.aero.frozen_loads(speed, reduced_frequency)
         inverse_mass = np.linalg.inv(mass + frozen.mass)
         matrix = np.zeros((self.size, self.size), dtype=complex)
         matrix[0:2, 2:4] = np.eye(2)
@@ -223,7 +226,6 @@ def _solve(
     section = _Section(case)
     grid = settings.grid()
     index, low_modes, high_modes = _pk_scan(section, grid)
-    common = {"case": case, "divergence_speed": divergence, "settings": settings}
     if index < 0:
         status, message = (
             (
@@ -244,7 +246,9 @@ def _solve(
             status=status,
             message=message,
             critical_real_part=None,
-            **common,
+            case=case,
+            divergence_speed=divergence,
+            settings=settings,
         )
     low, high = float(grid[index]), float(grid[index + 1])
     _, mode = _growth(high_modes)
@@ -275,7 +279,9 @@ def _solve(
         message=message,
         critical_real_part=float(check.real),
         characteristic_residual=float(abs(value) / scale) if scale else None,
-        **common,
+        case=case,
+        divergence_speed=divergence,
+        settings=settings,
     )
 
 
@@ -308,7 +314,7 @@ def theodorsen_flutter_batch(
     plain = dataclasses.replace(settings, compare_theodorsen=False)
     if starts is None:
         twins = state_space_flutter([jones_wagner_twin(case) for case in cases], plain)
-        starts = [None if r.speed is None else (r.speed, r.frequency) for r in twins]
+        starts = [flutter_point(r) for r in twins]
     divergence = divergence_speeds(cases, settings)
     return [
         _solve(case, settings, start, None if np.isnan(div) else float(div))

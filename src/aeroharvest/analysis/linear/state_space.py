@@ -37,6 +37,7 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
+from aeroharvest.analysis.grouping import grouped
 from aeroharvest.analysis.linear import hurwitz
 from aeroharvest.analysis.linear.common import FlutterSettings, LinearFlutter
 from aeroharvest.analysis.linear.divergence import divergence_of_stack
@@ -274,17 +275,12 @@ def state_space_flutter(cases: list[Case], settings: FlutterSettings) -> list[Li
     cannot decide take the eigenvalue scan up the grid, with bisection on the polished growth
     rate where Newton fails.
     """
-    layouts: dict[tuple, list[int]] = {}
-    for k, case in enumerate(cases):
-        layouts.setdefault(case.state_labels, []).append(k)
-    if len(layouts) > 1:  # one stack per state layout
-        out: list[LinearFlutter | None] = [None] * len(cases)
-        for group in layouts.values():
-            for k, r in zip(
-                group, state_space_flutter([cases[k] for k in group], settings), strict=True
-            ):
-                out[k] = r
-        return out
+    if len({case.state_labels for case in cases}) > 1:  # one stack per state layout
+        return grouped(
+            cases,
+            lambda case: case.state_labels,
+            lambda group: state_space_flutter(group, settings),
+        )
     stack = ImpedanceStack.from_cases(cases)
     grid = settings.grid()
     coefficients = stack.state_matrix_coefficients()

@@ -18,9 +18,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from aeroharvest.integrators import Trajectory
+
 if TYPE_CHECKING:
     from aeroharvest.analysis.time.simulate import TimeHistory
-    from aeroharvest.integrators import Trajectory
 
 
 def hermite(t0, t1, x0, x1, m0, m1, t):
@@ -124,7 +125,7 @@ def _state_index(run: Trajectory | TimeHistory, state: int | str) -> int:
 def _interpolated_extrema(
     run: Trajectory | TimeHistory, state: int | str, *, maxima: bool, after: float | None = None
 ) -> Extrema:
-    trajectory = getattr(run, "trajectory", run)  # a TimeHistory or an integrator's Trajectory
+    trajectory = run if isinstance(run, Trajectory) else run.trajectory  # a TimeHistory's
     index = _state_index(run, state)
     t, x = trajectory.t, trajectory.y[:, index]
     dx = trajectory.derivative[:, index]

@@ -99,6 +99,7 @@ class SearchSettings:
                 f"search.integrator = {self.integrator!r} must be an IntegratorSettings"
             )
         if self.integrator.method == "rk4":
+            assert self.integrator.dt is not None  # IntegratorSettings gives RK4 its step
             steps_for(self.t_end, self.integrator.dt)
 
 
@@ -470,6 +471,7 @@ def _evaluate_batch(pairs: list[tuple[Case, float]], settings: SearchSettings) -
 
     systems = [AeroelasticSystem(c) for c, _ in pairs]
     dt = settings.integrator.dt
+    assert dt is not None  # the batch runs RK4, whose step IntegratorSettings gives
     result = integrate_batch(
         [s.vector_field(u) for s, (_, u) in zip(systems, pairs, strict=True)],
         np.array([s.initial_state() for s in systems]),
@@ -480,6 +482,9 @@ def _evaluate_batch(pairs: list[tuple[Case, float]], settings: SearchSettings) -
         signal=systems[0].index(settings.signal),
         fma=settings.integrator.fma,
     )
+    # a run with a signal tracks its peaks
+    assert result.peak_count is not None and result.last_peak is not None
+    assert result.previous_peak is not None
     out = []
     for k, (_, speed) in enumerate(pairs):
         status = STATUS_NAMES[int(result.status[k])]
