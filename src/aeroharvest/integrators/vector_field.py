@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from aeroharvest.integrators.shapes import Shape
 from aeroharvest.validation import ParameterError
@@ -164,7 +165,7 @@ class VectorField:
                 out[..., :, k] += np.asarray(slope)[..., None] * term.vector
         return out
 
-    def derivative(self, at: np.ndarray, *directions: Sequence[complex]) -> np.ndarray:
+    def derivative(self, at: np.ndarray, *directions: ArrayLike) -> np.ndarray:
         """The multilinear form ``D^m f(at)[v_1, ..., v_m]`` for ``m = len(directions) >= 1``.
 
         ``J(at) v_1`` for ``m = 1``; ``sum_t g_t phi_t^(m)(at[k_t]) prod_i v_i[k_t]`` for
