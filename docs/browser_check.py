@@ -138,6 +138,100 @@ async () => {
 """
 
 
+def _pages_on_disk(root: Path, base: str) -> list[str]:
+    """The URL of every page of the site under ``root`` (not those in asset folders), sorted."""
+    return [
+        urljoin(base, path.relative_to(root).as_posix())
+        for path in sorted(root.rglob("*.html"))
+        if not any(part in ASSET_FOLDERS for part in path.relative_to(root).parts)
+    ]
+
+
+def _open_page(context, events: list[str]):
+    """A new page of ``context`` that appends to ``events`` every console error, uncaught script
+    error, failed request and response of 400 or more."""
+    page = context.new_page()
+    page.on(
+        "console",
+        lambda m: events.append(f"console {m.type}: {m.text}") if m.type == "error" else None,
+    )
+    page.on("pageerror", lambda e: events.append(f"script error: {e}"))
+    page.on("requestfailed", lambda r: events.append(f"request failed: {r.url} ({r.failure})"))
+    page.on(
+        "response",
+        lambda r: events.append(f"HTTP {r.status}: {r.url}") if r.status >= 400 else None,
+    )
+    return page
+
+
+def _load(page, url: str):
+    """Load ``url`` in ``page`` and run the page script on it: ``(response, result)``."""
+    response = page.goto(url, wait_until="load", timeout=PAGE_TIMEOUT_MS)
+    result = page.evaluate(_PAGE_SCRIPT)
+    # let what the page loads late (MathJax's fonts) finish before the next page, so
+    # that leaving it does not abort a request that belongs to it
+    page.evaluate("document.fonts.ready.then(() => true)")
+    page.wait_for_load_state("networkidle", timeout=PAGE_TIMEOUT_MS)
+    return response, result
+
+
+def _check_images(report: Report, where: str, images: list[dict]) -> None:
+    """Every image of a page has loaded and has a size."""
+    for image in images:
+        report.images += 1
+        if not image["complete"] or image["width"] == 0:
+            report.add(where, f"image not shown: {image['src']}")
+
+
+def _check_math(report: Report, where: str, result: dict) -> None:
+    """Where a page has math, MathJax has loaded and typeset every formula without a TeX error."""
+    if not result["math"]:
+        return
+    report.math_pages += 1
+    report.formulas += result["math"]
+    if result["mathjax"] != "ready":
+        report.add(where, "MathJax did not load")
+    elif result["typeset"] != result["math"] or result["merror"]:
+        report.add(
+            where,
+            f"math not typeset: {result['typeset']} of {result['math']} "
+            f"formulas, {result['merror']} TeX errors; e.g. {result['untypeset']}",
+        )
+
+
+def _check_page(report: Report, where: str, response, events: list[str], result: dict) -> None:
+    """A loaded page: HTTP 200, none of the ``events`` its loading gave, its images, its math."""
+    report.pages += 1
+    if response is None or response.status != 200:
+        report.add(where, f"HTTP {None if response is None else response.status}")
+    for event in dict.fromkeys(events):
+        report.add(where, event)
+    _check_images(report, where, result["images"])
+    _check_math(report, where, result)
+
+
+def _check_links(
+    report: Report,
+    root: Path,
+    base: str,
+    links: list[tuple[str, str]],
+    ids: dict[str, set[str]],
+) -> None:
+    """Every internal link's target file exists, and its fragment, if any, is an ``id`` on the
+    target page (among the ``ids`` of the pages visited)."""
+    for where, href in links:
+        report.links += 1
+        target, fragment = urldefrag(href)
+        path = _local_path(root, base, target)
+        if path is None or not path.is_file():
+            report.add(where, f"broken link: {href}")
+            continue
+        if fragment and path.suffix == ".html":
+            key = target if target in ids else urljoin(base, path.relative_to(root).as_posix())
+            if key in ids and unquote(fragment) not in ids[key]:
+                report.add(where, f"link to a missing anchor: {href}")
+
+
 def check_pages(
     context,
     root: Path,
@@ -151,24 +245,12 @@ def check_pages(
     """Visit ``start`` (and, if ``crawl``, every page reachable from it and every page on disk)."""
     queue = deque(start)
     if crawl:
-        for path in sorted(root.rglob("*.html")):
-            if not any(part in ASSET_FOLDERS for part in path.relative_to(root).parts):
-                queue.append(urljoin(base, path.relative_to(root).as_posix()))
+        queue.extend(_pages_on_disk(root, base))
     seen: set[str] = set()
     ids: dict[str, set[str]] = {}
     links: list[tuple[str, str]] = []
-    page = context.new_page()
     events: list[str] = []
-    page.on(
-        "console",
-        lambda m: events.append(f"console {m.type}: {m.text}") if m.type == "error" else None,
-    )
-    page.on("pageerror", lambda e: events.append(f"script error: {e}"))
-    page.on("requestfailed", lambda r: events.append(f"request failed: {r.url} ({r.failure})"))
-    page.on(
-        "response",
-        lambda r: events.append(f"HTTP {r.status}: {r.url}") if r.status >= 400 else None,
-    )
+    page = _open_page(context, events)
     while queue:
         url = urldefrag(queue.popleft())[0]
         if url in seen:
@@ -177,35 +259,11 @@ def check_pages(
         where = f"{label} {url[len(base) :] or 'index.html'}"
         events.clear()
         try:
-            response = page.goto(url, wait_until="load", timeout=PAGE_TIMEOUT_MS)
-            result = page.evaluate(_PAGE_SCRIPT)
-            # let what the page loads late (MathJax's fonts) finish before the next page, so
-            # that leaving it does not abort a request that belongs to it
-            page.evaluate("document.fonts.ready.then(() => true)")
-            page.wait_for_load_state("networkidle", timeout=PAGE_TIMEOUT_MS)
+            response, result = _load(page, url)
         except Exception as exc:  # noqa: BLE001 - any failure to load is the finding
             report.add(where, f"did not load: {exc}")
             continue
-        report.pages += 1
-        if response is None or response.status != 200:
-            report.add(where, f"HTTP {None if response is None else response.status}")
-        for event in dict.fromkeys(events):
-            report.add(where, event)
-        for image in result["images"]:
-            report.images += 1
-            if not image["complete"] or image["width"] == 0:
-                report.add(where, f"image not shown: {image['src']}")
-        if result["math"]:
-            report.math_pages += 1
-            report.formulas += result["math"]
-            if result["mathjax"] != "ready":
-                report.add(where, "MathJax did not load")
-            elif result["typeset"] != result["math"] or result["merror"]:
-                report.add(
-                    where,
-                    f"math not typeset: {result['typeset']} of {result['math']} "
-                    f"formulas, {result['merror']} TeX errors; e.g. {result['untypeset']}",
-                )
+        _check_page(report, where, response, events, result)
         ids[url] = set(result["ids"])
         for href in result["links"]:
             if href.startswith(base):
@@ -217,17 +275,7 @@ def check_pages(
             name = (url[len(base) :] or "index.html").replace("/", "__")
             page.screenshot(path=str(screenshots / f"{label}__{name}.png"), full_page=True)
     page.close()
-    for where, href in links:
-        report.links += 1
-        target, fragment = urldefrag(href)
-        path = _local_path(root, base, target)
-        if path is None or not path.is_file():
-            report.add(where, f"broken link: {href}")
-            continue
-        if fragment and path.suffix == ".html":
-            key = target if target in ids else urljoin(base, path.relative_to(root).as_posix())
-            if key in ids and unquote(fragment) not in ids[key]:
-                report.add(where, f"link to a missing anchor: {href}")
+    _check_links(report, root, base, links, ids)
 
 
 def run(

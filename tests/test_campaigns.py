@@ -154,6 +154,71 @@ VALUE_KINDS = {
 SECTIONS = ("structure", "aero", "harvester", "initial")
 
 
+def mutate_section(draw, table: dict, section: str, mutation: str, kinds: list[str]) -> None:
+    """Apply to ``section`` of ``table`` a ``mutation`` of its keys or of the section itself
+    (a value's kind is added to ``kinds``); a mutation that needs keys the section lacks is none."""
+    keys = list(table.get(section, {})) if isinstance(table.get(section), dict) else []
+    if mutation == "value" and keys:
+        kind = draw(st.sampled_from(sorted(VALUE_KINDS)))
+        kinds.append(f"value: {kind}")
+        table[section][draw(st.sampled_from(keys))] = draw(VALUE_KINDS[kind])
+    elif mutation == "drop key" and keys:
+        del table[section][draw(st.sampled_from(keys))]
+    elif mutation == "unknown key" and isinstance(table.get(section), dict):
+        table[section]["bogus_key"] = 1.0
+    elif mutation == "drop section":
+        table.pop(section, None)
+    elif mutation == "section not a table":
+        table[section] = draw(st.sampled_from([1.0, "text", [1, 2]]))
+
+
+def mutate_case(draw, table: dict, mutation: str) -> None:
+    """Apply to ``table`` a ``mutation`` of what a case means: an unknown section, a model
+    switch, a state the case lacks, a name, Wagner coefficients on a quasi-steady model."""
+    if mutation == "unknown section":
+        table["wing"] = {"span": 1.0}
+    elif mutation == "model switch" and isinstance(table.get("aero"), dict):
+        table["aero"]["model"] = draw(st.sampled_from(["unsteady", "wagner", ""]))
+    elif mutation == "state the case lacks":
+        table.setdefault("initial", {})
+        if isinstance(table["initial"], dict):
+            table["initial"][draw(st.sampled_from(["x1", "x2", "v"]))] = 0.1
+        table.pop("harvester", None)
+    elif mutation == "name not a string":
+        table["name"] = draw(st.sampled_from([1, True, [1]]))
+    elif mutation == "name of any text":  # quotes, backslashes, control characters
+        table["name"] = draw(st.text(max_size=12))
+    elif mutation == "wagner on quasi-steady" and isinstance(table.get("aero"), dict):
+        table["aero"]["wagner_A1"] = 0.2
+
+
+def damage_bytes(draw, text: bytes, damage: str | None) -> bytes:
+    """``text`` with a ``damage`` done to its bytes (``None``: none)."""
+    if damage == "truncated":
+        text = text[: draw(st.integers(0, len(text) - 1))]
+    elif damage == "non-UTF-8 bytes":
+        at = draw(st.integers(0, len(text)))
+        text = (
+            text[:at]
+            + draw(st.sampled_from([b"\xff", b"\xe9", b"\xc3\x28", b"\x80\x80"]))
+            + text[at:]
+        )
+    elif damage == "deep nesting":
+        depth = draw(st.sampled_from([100, 10_000, 100_000]))
+        text += b"[initial]\nh = " + b"[" * depth + b"]" * depth + b"\n"
+    elif damage == "empty":
+        text = b""
+    elif damage == "garbage text":
+        text = draw(st.text(max_size=40)).encode()
+    elif damage == "duplicate key":
+        text += b'name = "again"\n'
+    elif damage == "byte order mark":
+        text = b"\xef\xbb\xbf" + text
+    elif damage == "NUL byte":
+        text = text.replace(b"\n", b"\n\x00", 1)
+    return text
+
+
 @st.composite
 def case_documents(draw):
     """A case file as bytes, and the kinds of mutation in it."""
@@ -183,34 +248,8 @@ def case_documents(draw):
                 [s for s in SECTIONS if isinstance(table.get(s), dict)] or ["structure"]
             )
         )
-        keys = list(table.get(section, {})) if isinstance(table.get(section), dict) else []
-        if mutation == "value" and keys:
-            kind = draw(st.sampled_from(sorted(VALUE_KINDS)))
-            kinds.append(f"value: {kind}")
-            table[section][draw(st.sampled_from(keys))] = draw(VALUE_KINDS[kind])
-        elif mutation == "drop key" and keys:
-            del table[section][draw(st.sampled_from(keys))]
-        elif mutation == "unknown key" and isinstance(table.get(section), dict):
-            table[section]["bogus_key"] = 1.0
-        elif mutation == "drop section":
-            table.pop(section, None)
-        elif mutation == "section not a table":
-            table[section] = draw(st.sampled_from([1.0, "text", [1, 2]]))
-        elif mutation == "unknown section":
-            table["wing"] = {"span": 1.0}
-        elif mutation == "model switch" and isinstance(table.get("aero"), dict):
-            table["aero"]["model"] = draw(st.sampled_from(["unsteady", "wagner", ""]))
-        elif mutation == "state the case lacks":
-            table.setdefault("initial", {})
-            if isinstance(table["initial"], dict):
-                table["initial"][draw(st.sampled_from(["x1", "x2", "v"]))] = 0.1
-            table.pop("harvester", None)
-        elif mutation == "name not a string":
-            table["name"] = draw(st.sampled_from([1, True, [1]]))
-        elif mutation == "name of any text":  # quotes, backslashes, control characters
-            table["name"] = draw(st.text(max_size=12))
-        elif mutation == "wagner on quasi-steady" and isinstance(table.get("aero"), dict):
-            table["aero"]["wagner_A1"] = 0.2
+        mutate_section(draw, table, section, mutation, kinds)
+        mutate_case(draw, table, mutation)
     text = toml_document(table).encode()
     damage = draw(
         st.sampled_from(
@@ -219,28 +258,7 @@ def case_documents(draw):
                "duplicate key", "byte order mark", "NUL byte"]
         )
     )  # fmt: skip
-    if damage == "truncated":
-        text = text[: draw(st.integers(0, len(text) - 1))]
-    elif damage == "non-UTF-8 bytes":
-        at = draw(st.integers(0, len(text)))
-        text = (
-            text[:at]
-            + draw(st.sampled_from([b"\xff", b"\xe9", b"\xc3\x28", b"\x80\x80"]))
-            + text[at:]
-        )
-    elif damage == "deep nesting":
-        depth = draw(st.sampled_from([100, 10_000, 100_000]))
-        text += b"[initial]\nh = " + b"[" * depth + b"]" * depth + b"\n"
-    elif damage == "empty":
-        text = b""
-    elif damage == "garbage text":
-        text = draw(st.text(max_size=40)).encode()
-    elif damage == "duplicate key":
-        text += b'name = "again"\n'
-    elif damage == "byte order mark":
-        text = b"\xef\xbb\xbf" + text
-    elif damage == "NUL byte":
-        text = text.replace(b"\n", b"\n\x00", 1)
+    text = damage_bytes(draw, text, damage)
     if damage:
         kinds.append(damage)
     return text, kinds

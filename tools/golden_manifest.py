@@ -288,25 +288,26 @@ def search_settings(**extra) -> ah.SearchSettings:
     return ah.SearchSettings(**options)
 
 
-def computations() -> list[tuple[str, Callable[[], object]]]:
-    """Every named computation, in the order they run."""
-    items: list[tuple[str, Callable[[], object]]] = []
+#: How a section of :func:`computations` records one: ``add(name, function)``.
+Add = Callable[[str, Callable[[], object]], None]
 
-    def add(name: str, function: Callable[[], object]) -> None:
-        items.append((name, function))
+#: The unsteady preset and its variants of aerodynamic model (label: case-key overrides).
+VARIANTS = {
+    UNSTEADY: (),
+    f"{UNSTEADY}[theodorsen]": ("aero.model=theodorsen",),
+    f"{UNSTEADY}[peters]": ("aero.model=peters",),
+}
 
-    presets = list(ah.PRESETS)
-    variants = {
-        UNSTEADY: (),
-        f"{UNSTEADY}[theodorsen]": ("aero.model=theodorsen",),
-        f"{UNSTEADY}[peters]": ("aero.model=peters",),
-    }
 
-    def variant(label: str):
-        base = label.split("[")[0]
-        return case(base, *variants.get(label, ()))
+def variant(label: str):
+    """The case a label names: a preset, or ``preset[variant]`` of :data:`VARIANTS`."""
+    base = label.split("[")[0]
+    return case(base, *VARIANTS.get(label, ()))
 
-    # the public API and the cases
+
+def add_api_and_cases(add: Add, presets: list[str]) -> None:
+    """The public API's names, the presets' docstrings, and every preset (and unsteady variant) as a
+    dict, a table, TOML and back."""
     add("api:all", lambda: sorted(ah.__all__))
     add("api:presets", lambda: {n: (f.__doc__ or "") for n, f in ah.PRESETS.items()})
     for name in presets:
@@ -317,11 +318,14 @@ def computations() -> list[tuple[str, Callable[[], object]]]:
             f"case:{name}:from_table",
             lambda n=name: ah.case_from_table(ah.case_to_table(ah.load_case(n))).to_dict(),
         )
-    for label in variants:
+    for label in VARIANTS:
         if "[" in label:
             add(f"case:{label}:toml", lambda v=label: ah.to_toml(variant(v)))
 
-    # linear flutter, eigenvalues
+
+def add_linear(add: Add, presets: list[str]) -> None:
+    """Linear flutter (with Theodorsen's comparison where the model is unsteady), eigenvalue sweeps
+    and eigenvalues of every preset and variant; the batched linear flutter."""
     for name in presets:
         add(f"flutter:{name}", lambda n=name: ah.flutter(n))
         if unsteady_model(name):
@@ -335,7 +339,7 @@ def computations() -> list[tuple[str, Callable[[], object]]]:
             lambda n=name, t=top: ah.eigenvalue_sweep(n, np.linspace(0.05, t, 30)),
         )
         add(f"eigenvalues:{name}", lambda n=name, t=top: ah.eigenvalues(n, speed=0.5 * t))
-    for label in variants:
+    for label in VARIANTS:
         if "[" not in label:
             continue
         add(f"flutter:{label}", lambda v=label: ah.flutter(variant(v)))
@@ -359,7 +363,9 @@ def computations() -> list[tuple[str, Callable[[], object]]]:
         ),
     )
 
-    # time histories
+
+def add_time_histories(add: Add) -> None:
+    """Time histories by every method (with FMA, with ``save_every``, of a Peters variant)."""
     for method in ("rk4", "rkf45", "tsit5", "dop853", "scipy-dop853"):
         add(
             f"simulate:{QS}:{method}",
@@ -383,7 +389,9 @@ def computations() -> list[tuple[str, Callable[[], object]]]:
         lambda: ah.simulate(variant(f"{UNSTEADY}[peters]"), speed=2.4, t_end=100.0, method="rkf45"),
     )
 
-    # limit cycles
+
+def add_limit_cycles(add: Add) -> None:
+    """Limit cycles of the quasi-steady, unsteady, pitch-cubic and freeplay presets."""
     add(f"limit_cycle:{QS}:2.1", lambda: ah.limit_cycle(ah.load_case(QS), speed=2.1))
     add(f"limit_cycle:{QS}:1.5", lambda: ah.limit_cycle(ah.load_case(QS), speed=1.5))
     add(
@@ -404,7 +412,9 @@ def computations() -> list[tuple[str, Callable[[], object]]]:
         lambda: ah.limit_cycle(ah.load_case(FREEPLAY), speed=FREEPLAY_SPEED),
     )
 
-    # the paper's nonlinear flutter search
+
+def add_searches(add: Add) -> None:
+    """The paper's nonlinear flutter search, alone and batched."""
     add(f"search:{QS}", lambda: ah.nonlinear_flutter_search(ah.load_case(QS), search_settings()))
     add(
         f"search:{QS}:dop853",
@@ -426,7 +436,9 @@ def computations() -> list[tuple[str, Callable[[], object]]]:
         ),
     )
 
-    # Hopf points
+
+def add_hopf_points(add: Add) -> None:
+    """Hopf points in speed and in a case key (found and not found)."""
     for name in (QS, UNSTEADY, f"{UNSTEADY}[peters]", LPW, PITCH_CUBIC, FREEPLAY):
         add(f"hopf:{name}:speed", lambda n=name: ah.hopf(variant(n)))
     add(
@@ -443,7 +455,9 @@ def computations() -> list[tuple[str, Callable[[], object]]]:
     )
     add(f"hopf:{QS}[delta=-10]:speed", lambda: ah.hopf(case(QS, "structure.delta=-10")))
 
-    # branches of cycles
+
+def add_branches(add: Add) -> None:
+    """Branches of cycles: in speed, in a key, until a fold, from a limit cycle, with settings."""
     add(f"branch:{QS}:stop=2.1", lambda: ah.continue_cycles(QS, stop=2.1))
     add(f"branch:{QS}:at", lambda: ah.continue_cycles(QS, stop=2.1, at=[2.03, 2.05]))
     add(
@@ -483,7 +497,9 @@ def computations() -> list[tuple[str, Callable[[], object]]]:
         ),
     )
 
-    # Hopf boundaries
+
+def add_boundaries(add: Add) -> None:
+    """Hopf boundaries over a case key (with folds)."""
     add(
         f"boundary:{QS}:harvester.kappa",
         lambda: ah.hopf_boundary(QS, "harvester.kappa", [2e-6, 5e-6, 8e-6]),
@@ -498,7 +514,9 @@ def computations() -> list[tuple[str, Callable[[], object]]]:
         ),
     )
 
-    # brute-force hysteresis
+
+def add_marches(add: Add) -> None:
+    """Brute-force hysteresis marches in speed."""
     add(
         f"march:{QS}",
         lambda: ah.march(QS, [2.05, 2.1], ah.MarchSettings(settle_time=400.0, window=50.0)),
@@ -512,7 +530,10 @@ def computations() -> list[tuple[str, Callable[[], object]]]:
         ),
     )
 
-    # batched responses
+
+def add_responses(add: Add) -> None:
+    """Batched responses, without and with FMA."""
+
     def responses(fma: bool):
         cases = [ah.load_case(QS), ah.load_case(QS), ah.load_case(UNSTEADY), case(QS, bare=True)]
         settings = ah.ResponseSettings(t_end=200.0, window=40.0, fma=fma)
@@ -521,7 +542,9 @@ def computations() -> list[tuple[str, Callable[[], object]]]:
     add("response_batch", lambda: responses(False))
     add("response_batch:fma", lambda: responses(True))
 
-    # sweeps, in this process
+
+def add_sweeps(add: Add) -> None:
+    """A 2x2 sweep of each quantity in this process, and a stored sweep."""
     sweeps = {
         "flutter": ({"harvester.kappa": [2e-6, 8e-6], "harvester.lam": [1e8, 2e9]}, {}),
         "search": (
@@ -559,7 +582,9 @@ def computations() -> list[tuple[str, Callable[[], object]]]:
 
     add("sweep:flutter:store", stored_sweep)
 
-    # the command line
+
+def add_command_lines(add: Add, presets: list[str]) -> None:
+    """Every CLI command through ``python -m aeroharvest`` (JSON, text, files, errors)."""
     add("cli:presets", lambda: cli("presets"))
     add("cli:show:toml", lambda: cli("show", QS, "--toml"))
     add("cli:show:set", lambda: cli("show", QS, "--set", "harvester.kappa=8e-6"))
@@ -778,6 +803,28 @@ def computations() -> list[tuple[str, Callable[[], object]]]:
     )
     add("cli:error:unknown-key", lambda: cli("flutter", QS, "--set", "harvester.kapa=1"))
     add("cli:error:missing-speed", lambda: cli("hopf", QS, "--param", "harvester.kappa"))
+
+
+def computations() -> list[tuple[str, Callable[[], object]]]:
+    """Every named computation, in the order they run."""
+    items: list[tuple[str, Callable[[], object]]] = []
+
+    def add(name: str, function: Callable[[], object]) -> None:
+        items.append((name, function))
+
+    presets = list(ah.PRESETS)
+    add_api_and_cases(add, presets)
+    add_linear(add, presets)
+    add_time_histories(add)
+    add_limit_cycles(add)
+    add_searches(add)
+    add_hopf_points(add)
+    add_branches(add)
+    add_boundaries(add)
+    add_marches(add)
+    add_responses(add)
+    add_sweeps(add)
+    add_command_lines(add, presets)
     return items
 
 

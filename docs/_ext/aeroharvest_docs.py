@@ -471,6 +471,122 @@ def _applies(message: str) -> str | None:
     return None
 
 
+def _key_meaning(section: str, key: str, info: dict, docs: dict, undocumented: list[str]) -> str:
+    """What ``section.key`` means: the schema's meaning, else the dataclass fields' docs, else the
+    models a selector chooses, else the summary of the dataclass that holds it; the last two
+    cases (and no meaning at all) add the key to ``undocumented``."""
+    meaning = info.get("meaning") or info.get("doc")
+    if not meaning and docs["meanings"]:
+        meaning = " / ".join(_distinct(docs["meanings"]))
+    if not meaning:
+        meaning = _selector_meaning(section, key)
+    if not meaning and docs["owners"]:
+        meaning = _summary(docs["owners"][0])
+        undocumented.append(f"{section}.{key}")
+    if not meaning:
+        meaning = "(not documented)"
+        undocumented.append(f"{section}.{key}")
+    return meaning
+
+
+def _candidate_values(probe: _Probe, section: str, key: str, docs: dict) -> list:
+    """Values the code may accept for ``section.key``, best first: those a preset holds (not zero,
+    if it can: a zero initial value is allowed even for a state the case does not have), then the
+    dataclasses' defaults; 1.0 first if the first would be zero."""
+    present = [
+        v for _, t in probe.bases if (v := _value_in(t, section, key)) is not dataclasses.MISSING
+    ]
+    candidates = sorted(present, key=lambda v: v is False or v == 0) + docs["defaults"]
+    if candidates and _is_number(candidates[0]) and candidates[0] == 0:
+        candidates.insert(0, 1.0)
+    return candidates
+
+
+def _valid_value(probe: _Probe, section: str, key: str, candidates: list) -> object:
+    """The first of ``candidates`` that some preset's table accepts (``MISSING``: none)."""
+    for value in candidates:
+        if any(probe.error(t, section, key, value) is None for _, t in probe.bases):
+            return value
+    return dataclasses.MISSING
+
+
+def _acceptance(
+    probe: _Probe, section: str, key: str, value: object
+) -> tuple[list[tuple[str, dict]], list[str]]:
+    """The presets' tables that accept ``section.key = value``, and the messages of those that
+    refuse it (none of either if ``value`` is ``MISSING``)."""
+    accepted: list[tuple[str, dict]] = []
+    refused: list[str] = []
+    if value is not dataclasses.MISSING:
+        for name, table in probe.bases:
+            message = probe.error(table, section, key, value)
+            if message is None:
+                accepted.append((name, table))
+            else:
+                refused.append(message)
+    return accepted, refused
+
+
+def _allowed_answers(
+    probe: _Probe, table: dict, section: str, key: str, value: object
+) -> list[str]:
+    """What the validation says is allowed for ``section.key``, probed in ``table`` with values
+    of the wrong kind and out of range for the kind of ``value``."""
+    probes: list[object]
+    if isinstance(value, bool):
+        probes = ["yes", 1]
+    elif isinstance(value, str):
+        probes = ["no-such-value", 1.0]
+    else:
+        probes = [-1e30, -1.0, 0.0, 1e30, "text"]
+    allowed: list[str] = []
+    for candidate in probes:
+        message = probe.error(table, section, key, candidate)
+        text = _allowed(message, key) if message else None
+        if text and text not in allowed:
+            allowed.append(text)
+    return allowed
+
+
+def _default_text(
+    probe: _Probe, section: str, key: str, info: dict, docs: dict, accepted: list
+) -> str:
+    """The default column: ``required``, the value the code takes when the key is left out (in
+    the first accepting table that tells, else the dataclasses'), or ``optional``."""
+    if info.get("required"):
+        return "required"
+    found = dataclasses.MISSING
+    for _, table in accepted:
+        found = probe.default(table, section, key)
+        if found is not dataclasses.MISSING:
+            break
+    if found is dataclasses.MISSING and docs["defaults"]:
+        found = docs["defaults"][0]
+    if found == "case-file-stem":
+        return "the file's name without ``.toml``"
+    return "optional" if found is dataclasses.MISSING else _literal(found)
+
+
+def _key_row(probe: _Probe, section: str, key: str, info: dict, undocumented: list[str]) -> dict:
+    """The table row of ``section.key`` (added to ``undocumented`` if the code does not document
+    its meaning)."""
+    docs = _documentation(section, key)
+    meaning = _key_meaning(section, key, info, docs, undocumented)
+    valid_value = _valid_value(probe, section, key, _candidate_values(probe, section, key, docs))
+    accepted, refused = _acceptance(probe, section, key, valid_value)
+    allowed = _allowed_answers(probe, accepted[0][1], section, key, valid_value) if accepted else []
+    default = _default_text(probe, section, key, info, docs, accepted)
+    applies = sorted({a for m in refused if _about(m, key) and (a := _applies(m))})
+    return {
+        "key": key,
+        "default": default,
+        "meaning": meaning,
+        "allowed": _allowed_text(allowed),
+        "applies": "; ".join(applies),
+        "type": type(valid_value).__name__ if valid_value is not dataclasses.MISSING else "",
+    }
+
+
 def casefile_rows() -> tuple[dict[str, list[dict]], list[str]]:
     """Every key of every section, documented as far as the code documents it."""
     from aeroharvest import casefile
@@ -480,85 +596,9 @@ def casefile_rows() -> tuple[dict[str, list[dict]], list[str]]:
     undocumented: list[str] = []
     out: dict[str, list[dict]] = {}
     for section, keys in sections.items():
-        rows = []
-        for key, info in keys.items():
-            docs = _documentation(section, key)
-            meaning = info.get("meaning") or info.get("doc")
-            if not meaning and docs["meanings"]:
-                meaning = " / ".join(_distinct(docs["meanings"]))
-            if not meaning:
-                meaning = _selector_meaning(section, key)
-            if not meaning and docs["owners"]:
-                meaning = _summary(docs["owners"][0])
-                undocumented.append(f"{section}.{key}")
-            if not meaning:
-                meaning = "(not documented)"
-                undocumented.append(f"{section}.{key}")
-            # A value the code accepts somewhere: one a preset holds (not zero, if it can: a zero
-            # initial value is allowed even for a state the case does not have), else the default.
-            present = [
-                v
-                for _, t in probe.bases
-                if (v := _value_in(t, section, key)) is not dataclasses.MISSING
-            ]
-            candidates = sorted(present, key=lambda v: v is False or v == 0) + docs["defaults"]
-            if candidates and _is_number(candidates[0]) and candidates[0] == 0:
-                candidates.insert(0, 1.0)
-            accepted, refused, allowed = [], [], []
-            valid_value = dataclasses.MISSING
-            for value in candidates:
-                if any(probe.error(t, section, key, value) is None for _, t in probe.bases):
-                    valid_value = value
-                    break
-            if valid_value is not dataclasses.MISSING:
-                for name, table in probe.bases:
-                    message = probe.error(table, section, key, valid_value)
-                    if message is None:
-                        accepted.append((name, table))
-                    else:
-                        refused.append(message)
-            if accepted:
-                _, table = accepted[0]
-                probes: list[object]
-                if isinstance(valid_value, bool):
-                    probes = ["yes", 1]
-                elif isinstance(valid_value, str):
-                    probes = ["no-such-value", 1.0]
-                else:
-                    probes = [-1e30, -1.0, 0.0, 1e30, "text"]
-                for value in probes:
-                    message = probe.error(table, section, key, value)
-                    text = _allowed(message, key) if message else None
-                    if text and text not in allowed:
-                        allowed.append(text)
-            if info.get("required"):
-                default = "required"
-            else:
-                found = dataclasses.MISSING
-                for _, table in accepted:
-                    found = probe.default(table, section, key)
-                    if found is not dataclasses.MISSING:
-                        break
-                if found is dataclasses.MISSING and docs["defaults"]:
-                    found = docs["defaults"][0]
-                if found == "case-file-stem":
-                    default = "the file's name without ``.toml``"
-                else:
-                    default = "optional" if found is dataclasses.MISSING else _literal(found)
-            applies = sorted({a for m in refused if _about(m, key) and (a := _applies(m))})
-            rows.append(
-                {
-                    "key": key,
-                    "default": default,
-                    "meaning": meaning,
-                    "allowed": _allowed_text(allowed),
-                    "applies": "; ".join(applies),
-                    "type": type(valid_value).__name__
-                    if valid_value is not dataclasses.MISSING
-                    else "",
-                }
-            )
-        out[section] = rows
+        out[section] = [
+            _key_row(probe, section, key, info, undocumented) for key, info in keys.items()
+        ]
     return out, undocumented
 
 

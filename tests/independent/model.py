@@ -374,6 +374,112 @@ def _tolerances(section: Section, scale: np.ndarray, rtol: float):
     return {"method": "DOP853", "rtol": rtol, "atol": atol}
 
 
+def _section_crossing(_t, z):
+    """The Poincare section ``alpha' = 0``, crossed falling (at a maximum of ``alpha``)."""
+    return z[3]
+
+
+_section_crossing.direction = -1.0
+
+
+def _settle(section: Section, f, initial: dict, *, settled: float, max_time: float):
+    """Integrate from ``initial`` (DOP853, rtol 1e-10) in chunks of 500 until two consecutive
+    maxima of ``alpha`` differ by less than ``settled`` relative to the last.
+
+    Returns the last chunk's run, the state at the last maximum and the time since the one
+    before (the shooting's guess). A motion that decays is refused.
+    """
+    n = section.size
+    coarse = _tolerances(section, np.ones(n), 1e-10)
+    z, t0, times, maxima, start = (
+        np.concatenate([section.initial_state(initial), np.zeros(3)]),
+        0.0,
+        [],
+        [],
+        None,
+    )
+    while True:
+        if t0 >= max_time:
+            raise RuntimeError(f"not settled by t = {max_time:g}")
+        run = solve_ivp(f, (t0, t0 + 500.0), z, events=_section_crossing, **coarse)
+        if not run.success:
+            raise RuntimeError(run.message)
+        times += list(run.t_events[0])
+        maxima += [e[1] for e in run.y_events[0]]
+        if len(run.y_events[0]):
+            start = run.y_events[0][-1][:n]
+        z, t0 = run.y[:, -1], run.t[-1]
+        if len(maxima) >= 3:
+            change = abs(maxima[-1] - maxima[-2]) / abs(maxima[-1])
+            if maxima[-1] < 1e-6 and maxima[-1] < maxima[-2]:
+                raise RuntimeError("the motion decays: no cycle")
+            if change < settled:
+                return run, start, times[-1] - times[-2]
+
+
+def _shoot(f, n: int, scale: np.ndarray, options: dict, start: np.ndarray, period: float):
+    """Solve ``phi_T(y) = y`` for the state ``y`` on the section and ``T`` with
+    ``scipy.optimize.root``, from ``start`` and ``period``.
+
+    Returns ``(y, T, closure)``, the closure being the largest scaled residual at the solution.
+    """
+    free = [i for i in range(n) if i != 3]  # alpha' = 0 on the section
+
+    def state(x):
+        y = np.zeros(n)
+        y[free] = x[:-1]
+        return y
+
+    def residual(x):
+        y = state(x)
+        end = solve_ivp(f, (0.0, x[-1]), np.concatenate([y, np.zeros(3)]), **options).y[:n, -1]
+        return (end - y) / scale
+
+    guess = np.concatenate([start[free], [period]])
+    solution = root(residual, guess, method="hybr", options={"xtol": 1e-14})
+    x = solution.x
+    closure = float(np.max(np.abs(residual(x))))
+    return state(x), float(x[-1]), closure
+
+
+def _amplitudes(section: Section, f, orbit, period: float) -> dict[str, float]:
+    """Half the peak-to-peak of each state over the cycle (lag states excepted), the extremes
+    located where the state's own rate vanishes, by ``brentq`` on the dense output."""
+    n = section.size
+    samples = np.linspace(0.0, period, 4001)
+    values = orbit.sol(samples)[:n]
+
+    def rate(i):
+        return lambda t: f(t, orbit.sol(t))[i]
+
+    amplitude = {}
+    for i, label in enumerate(section.labels):
+        if label in ("y1", "y2"):
+            continue
+        extremes = []
+        for pick in (np.argmax, np.argmin):
+            k = int(pick(values[i]))
+            lo, hi = samples[max(k - 2, 0)], samples[min(k + 2, len(samples) - 1)]
+            g = rate(i)
+            if g(lo) * g(hi) < 0:
+                t = brentq(g, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+                extremes.append(orbit.sol(t)[i])
+            else:  # an extreme at the ends of the sampled period: it is the section's point
+                extremes.append(values[i, k])
+        amplitude[label] = 0.5 * (extremes[0] - extremes[1])
+    return amplitude
+
+
+def _mean_powers(section: Section, orbit, period: float) -> dict[str, float]:
+    """The mean powers over one period, from the quadrature states at its end."""
+    n = section.size
+    totals = orbit.y[n:, -1] / period
+    power = {"P_h": section.zeta_h * totals[0], "P_alpha": section.zeta_alpha * totals[1]}
+    if section.harvester:
+        power["P_e"] = totals[2] / section.lam
+    return power
+
+
 def limit_cycle(
     section: Section,
     speed: float,
@@ -396,83 +502,18 @@ def limit_cycle(
     """
     n = section.size
     f = section.rhs(speed)
-
-    def section_crossing(_t, z):
-        return z[3]
-
-    section_crossing.direction = -1.0
-    coarse = _tolerances(section, np.ones(n), 1e-10)
-    z, t0, times, maxima, start = (
-        np.concatenate([section.initial_state(initial), np.zeros(3)]),
-        0.0,
-        [],
-        [],
-        None,
-    )
-    while True:
-        if t0 >= max_time:
-            raise RuntimeError(f"not settled by t = {max_time:g}")
-        run = solve_ivp(f, (t0, t0 + 500.0), z, events=section_crossing, **coarse)
-        if not run.success:
-            raise RuntimeError(run.message)
-        times += list(run.t_events[0])
-        maxima += [e[1] for e in run.y_events[0]]
-        if len(run.y_events[0]):
-            start = run.y_events[0][-1][:n]
-        z, t0 = run.y[:, -1], run.t[-1]
-        if len(maxima) >= 3:
-            change = abs(maxima[-1] - maxima[-2]) / abs(maxima[-1])
-            if maxima[-1] < 1e-6 and maxima[-1] < maxima[-2]:
-                raise RuntimeError("the motion decays: no cycle")
-            if change < settled:
-                break
+    run, start, guess = _settle(section, f, initial, settled=settled, max_time=max_time)
     scale = np.maximum(np.abs(run.y[:n]).max(axis=1), 1e-8)
     options = _tolerances(section, scale, rtol)
-    free = [i for i in range(n) if i != 3]  # alpha' = 0 on the section
-
-    def state(x):
-        y = np.zeros(n)
-        y[free] = x[:-1]
-        return y
-
-    def residual(x):
-        y = state(x)
-        end = solve_ivp(f, (0.0, x[-1]), np.concatenate([y, np.zeros(3)]), **options).y[:n, -1]
-        return (end - y) / scale
-
-    guess = np.concatenate([start[free], [times[-1] - times[-2]]])
-    solution = root(residual, guess, method="hybr", options={"xtol": 1e-14})
-    x = solution.x
-    closure = float(np.max(np.abs(residual(x))))
-    y0, period = state(x), float(x[-1])
+    y0, period, closure = _shoot(f, n, scale, options, start, guess)
     if np.max(np.abs(y0[:2]) / scale[:2]) < 1e-3:
         raise RuntimeError("shooting fell onto the equilibrium")
     orbit = solve_ivp(
         f, (0.0, period), np.concatenate([y0, np.zeros(3)]), dense_output=True, **options
     )
-    samples = np.linspace(0.0, period, 4001)
-    values = orbit.sol(samples)[:n]
-
-    def rate(i):
-        return lambda t: f(t, orbit.sol(t))[i]
-
-    amplitude = {}
-    for i, label in enumerate(section.labels):
-        if label in ("y1", "y2"):
-            continue
-        extremes = []
-        for pick in (np.argmax, np.argmin):
-            k = int(pick(values[i]))
-            lo, hi = samples[max(k - 2, 0)], samples[min(k + 2, len(samples) - 1)]
-            g = rate(i)
-            if g(lo) * g(hi) < 0:
-                t = brentq(g, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps)
-                extremes.append(orbit.sol(t)[i])
-            else:  # an extreme at the ends of the sampled period: it is the section's point
-                extremes.append(values[i, k])
-        amplitude[label] = 0.5 * (extremes[0] - extremes[1])
-    totals = orbit.y[n:, -1] / period
-    power = {"P_h": section.zeta_h * totals[0], "P_alpha": section.zeta_alpha * totals[1]}
-    if section.harvester:
-        power["P_e"] = totals[2] / section.lam
-    return Cycle(period=period, amplitude=amplitude, power=power, residual=closure)
+    return Cycle(
+        period=period,
+        amplitude=_amplitudes(section, f, orbit, period),
+        power=_mean_powers(section, orbit, period),
+        residual=closure,
+    )
