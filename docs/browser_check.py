@@ -164,15 +164,30 @@ def _open_page(context, events: list[str]):
     return page
 
 
-def _load(page, url: str):
+def _load(page, url: str, timeout_ms: int = PAGE_TIMEOUT_MS):
     """Load ``url`` in ``page`` and run the page script on it: ``(response, result)``."""
-    response = page.goto(url, wait_until="load", timeout=PAGE_TIMEOUT_MS)
+    response = page.goto(url, wait_until="load", timeout=timeout_ms)
     result = page.evaluate(_PAGE_SCRIPT)
     # let what the page loads late (MathJax's fonts) finish before the next page, so
     # that leaving it does not abort a request that belongs to it
     page.evaluate("document.fonts.ready.then(() => true)")
-    page.wait_for_load_state("networkidle", timeout=PAGE_TIMEOUT_MS)
+    page.wait_for_load_state("networkidle", timeout=timeout_ms)
     return response, result
+
+
+def _load_patiently(page, url: str, events: list[str]):
+    """:func:`_load`, once more with twice the time if the first attempt timed out.
+
+    A shared machine under load can take longer than :data:`PAGE_TIMEOUT_MS` to settle a page;
+    a page that still does not load in the second attempt is a finding.
+    """
+    try:
+        return _load(page, url)
+    except Exception as exc:  # noqa: BLE001 - Playwright's TimeoutError, by its name
+        if type(exc).__name__ != "TimeoutError":
+            raise
+    events.clear()
+    return _load(page, url, 2 * PAGE_TIMEOUT_MS)
 
 
 def _check_images(report: Report, where: str, images: list[dict]) -> None:
@@ -259,7 +274,7 @@ def check_pages(
         where = f"{label} {url[len(base) :] or 'index.html'}"
         events.clear()
         try:
-            response, result = _load(page, url)
+            response, result = _load_patiently(page, url, events)
         except Exception as exc:  # noqa: BLE001 - any failure to load is the finding
             report.add(where, f"did not load: {exc}")
             continue

@@ -14,6 +14,7 @@ from aeroharvest.model.aerodynamics import (
     UnsteadyAerodynamics,
     WagnerApproximation,
 )
+from aeroharvest.model.aerodynamics.thin_airfoil import ATTACHED_FLOW_PITCH
 from aeroharvest.model.harvester import Harvester
 from aeroharvest.model.nonlinearity import StiffnessNonlinearity
 from aeroharvest.model.structure import Structure
@@ -185,6 +186,8 @@ class Case:
             One table per part, as a case file holds them.
         """
         aero = {"model": self.aero.model_name, "mu": self.aero.mu, "a": self.aero.a}
+        if self.aero.max_pitch != ATTACHED_FLOW_PITCH:  # the default is not written out
+            aero["max_pitch"] = self.aero.max_pitch
         if isinstance(self.aero, QuasiSteadyAerodynamics):
             aero["chord"] = self.aero.chord
             aero["extra_pitch_damping"] = self.aero.extra_pitch_damping

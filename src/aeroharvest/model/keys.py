@@ -113,6 +113,12 @@ MODEL_ONLY: Mapping[str, tuple[str, ...]] = MappingProxyType(
         for model in AERODYNAMIC_MODELS
     }
 )
+#: The ``aero`` keys every model has (a new ``aero.model`` keeps them).
+COMMON_AERO = tuple(
+    key
+    for key in _model_keys(AERODYNAMIC_MODELS[0])
+    if all(key in _model_keys(model) for model in AERODYNAMIC_MODELS)
+)
 QUASI_STEADY_ONLY = MODEL_ONLY["quasi-steady"]
 UNSTEADY_ONLY = MODEL_ONLY["unsteady"]
 PETERS_ONLY = MODEL_ONLY["peters"]
@@ -310,8 +316,9 @@ def _aero_with(aero: Aerodynamics, given: Mapping[str, Any], source: str) -> Aer
     if "model" in changes:
         model = check_choice("aero.model", changes.pop("model"), AERO_MODELS)
     _check_model_keys(model, changes, source)
-    if model != aero.model_name:
-        return _aerodynamics(model, {"mu": aero.mu, "a": aero.a, **changes})
+    if model != aero.model_name:  # the keys every model has go with the new one
+        common = {key: getattr(aero, key) for key in COMMON_AERO}
+        return _aerodynamics(model, {**common, **changes})
     wagner = {k.removeprefix(WAGNER): changes.pop(k) for k in list(changes) if k.startswith(WAGNER)}
     if wagner:
         # _check_model_keys let Wagner keys through for the unsteady model alone

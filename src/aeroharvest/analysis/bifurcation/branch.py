@@ -185,6 +185,9 @@ class CycleBranch(Outcome):
         The settings used.
     linear_flutter_speed : float or None, optional
         The case's Hopf speed, for the speed parameter.
+    warnings : tuple of str, optional
+        Where the branch leaves the model's validity (points whose pitch amplitude is beyond
+        ``aero.max_pitch``).
 
     See Also
     --------
@@ -210,6 +213,7 @@ class CycleBranch(Outcome):
     message: str
     settings: ContinuationSettings
     linear_flutter_speed: float | None = None
+    warnings: tuple[str, ...] = ()
 
     __repr__ = display.text_repr
     _repr_html_ = display.html_repr
@@ -255,6 +259,7 @@ class CycleBranch(Outcome):
             "status": self.status,
             "message": self.message,
             "linear_flutter_speed": self.linear_flutter_speed,
+            "warnings": list(self.warnings),
             "hopf": None
             if self.hopf is None
             else {k: v for k, v in self.hopf.to_dict().items() if k not in ("case", "eigenvector")},

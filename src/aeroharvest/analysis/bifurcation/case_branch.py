@@ -16,6 +16,7 @@ from aeroharvest.analysis.bifurcation.families import CaseFamily, ParameterAxis
 from aeroharvest.analysis.bifurcation.hopf import HopfPoint, hopf, hopf_of_flutter
 from aeroharvest.analysis.cycles.common import LimitCycle
 from aeroharvest.analysis.linear.dispatch import linear_flutter
+from aeroharvest.analysis.validity import branch_warning, with_warnings
 from aeroharvest.integrators.driver import flow
 from aeroharvest.model import Case
 from aeroharvest.model.case import check_case
@@ -203,6 +204,10 @@ def continue_cycles(
         settings=settings,
         progress=progress,
     )
+    found = branch_warning(
+        case, [p.value for p in trace.points], [p.amplitude["alpha"] for p in trace.points]
+    )
+    warnings = () if found is None else (found,)
     return CycleBranch(
         case=case,
         parameter=axis.describe(),
@@ -211,7 +216,8 @@ def continue_cycles(
         bifurcations=trace.bifurcations,
         hopf=first.hopf,
         status=trace.status,
-        message=trace.message,
+        message=with_warnings(trace.message, warnings),
         settings=settings,
         linear_flutter_speed=None if linear is None else linear.speed,
+        warnings=warnings,
     )

@@ -189,6 +189,9 @@ class LimitCycle(Outcome):
         When the motion settled, ``tau``.
     cycle_t, cycle_y : numpy.ndarray or None, optional
         One closed period: times and states.
+    warnings : tuple of str, optional
+        Where the cycle leaves the model's validity (a pitch amplitude beyond
+        ``aero.max_pitch``).
 
     See Also
     --------
@@ -222,6 +225,7 @@ class LimitCycle(Outcome):
     settled_time: float | None = None
     cycle_t: np.ndarray | None = None
     cycle_y: np.ndarray | None = None
+    warnings: tuple[str, ...] = ()
 
     __repr__ = display.text_repr
     _repr_html_ = display.html_repr
@@ -274,6 +278,7 @@ class LimitCycle(Outcome):
             "growth_rate": self.growth_rate,
             "measured_rate": self.measured_rate,
             "settled_time": self.settled_time,
+            "warnings": list(self.warnings),
             "settings": asdict(self.settings),
             "case": self.case.to_dict(),
         }

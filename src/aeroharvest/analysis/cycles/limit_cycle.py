@@ -43,6 +43,7 @@ from aeroharvest.analysis.linear.eigenvalues import eigenvalues
 from aeroharvest.analysis.time.peaks import interpolate_state, peaks_of
 from aeroharvest.analysis.time.power import restoring_powers
 from aeroharvest.analysis.time.starts import start_state
+from aeroharvest.analysis.validity import pitch_warning, with_warnings
 from aeroharvest.integrators import Trajectory
 from aeroharvest.integrators.kernels import MAX_STEPS, STEP_TOO_SMALL, SUCCESS
 from aeroharvest.model import Case
@@ -88,6 +89,8 @@ def _cycle_result(
                 "shooting on, or tighten settle_rtol"
             ),
         )
+    found = pitch_warning(case, measures.amplitude["alpha"])
+    warnings = () if found is None else (found,)
     cycle = runs.run(states[0], period, exact_end=True)
     t, y, dy = cycle.t, cycle.y, cycle.derivative
     for array in (t, y, dy):
@@ -95,7 +98,10 @@ def _cycle_result(
     return LimitCycle(
         **base,
         status=CycleStatus.LIMIT_CYCLE,
-        message=f"limit cycle, {how}{stability_text(closure.multipliers, runs.field.smooth)}",
+        message=with_warnings(
+            f"limit cycle, {how}{stability_text(closure.multipliers, runs.field.smooth)}", warnings
+        ),
+        warnings=warnings,
         period=float(period),
         amplitude=measures.amplitude,
         power=measures.power,

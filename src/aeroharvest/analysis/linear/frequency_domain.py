@@ -203,7 +203,7 @@ def jones_wagner_twin(case: Case) -> Case:
     """``case`` with R.T. Jones' Wagner approximation (same ``mu``, ``a``; lag states at rest)."""
     return dataclasses.replace(
         case,
-        aero=UnsteadyAerodynamics(mu=case.aero.mu, a=case.aero.a),
+        aero=UnsteadyAerodynamics(mu=case.aero.mu, a=case.aero.a, max_pitch=case.aero.max_pitch),
         initial=dataclasses.replace(case.initial, x1=0.0, x2=0.0),
     )
 
@@ -212,7 +212,7 @@ def theodorsen_twin(case: Case) -> Case:
     """``case`` with exact Theodorsen aerodynamics (same ``mu``, ``a``, structure, harvester)."""
     return dataclasses.replace(
         case,
-        aero=TheodorsenAerodynamics(mu=case.aero.mu, a=case.aero.a),
+        aero=TheodorsenAerodynamics(mu=case.aero.mu, a=case.aero.a, max_pitch=case.aero.max_pitch),
         initial=dataclasses.replace(case.initial, x1=0.0, x2=0.0),
     )
 

@@ -24,6 +24,7 @@ from aeroharvest import display
 from aeroharvest.analysis.time.peaks import peaks_of, troughs_of
 from aeroharvest.analysis.time.simulate import TimeHistory, simulate
 from aeroharvest.analysis.time.starts import critical_perturbation, start_state
+from aeroharvest.analysis.validity import branch_warning, with_warnings
 from aeroharvest.integrators import IntegratorSettings
 from aeroharvest.model import AeroelasticSystem, Case
 from aeroharvest.model.case import check_case
@@ -100,6 +101,9 @@ class Hysteresis(Outcome):
         What was found, in words.
     status : MarchStatus
         ``"swept"`` (every run completed or passed the displacement bound) or ``"runs-failed"``.
+    warnings : tuple of str, optional
+        Where the settled motions leave the model's validity (a pitch amplitude beyond
+        ``aero.max_pitch``).
 
     See Also
     --------
@@ -122,6 +126,7 @@ class Hysteresis(Outcome):
     settings: MarchSettings
     message: str
     status: MarchStatus = MarchStatus.SWEPT
+    warnings: tuple[str, ...] = ()
 
     __repr__ = display.text_repr
     _repr_html_ = display.html_repr
@@ -151,6 +156,7 @@ class Hysteresis(Outcome):
             "up": {"amplitude_h": clean(self.up), "status": list(self.up_status)},
             "down": {"amplitude_h": clean(self.down), "status": list(self.down_status)},
             "status": self.status,
+            "warnings": list(self.warnings),
             "message": self.message,
             "settings": asdict(self.settings),
             "case": self.case.to_dict(),
@@ -243,6 +249,8 @@ def march(case: Case, speeds, settings: MarchSettings | None = None, progress=No
         raise ParameterError("speeds must be >= 0 and increasing")
     system = AeroelasticSystem(case)
     index = system.index("h")
+    alpha = system.index("alpha")
+    pitches: list[tuple[float, float]] = []  # (speed, pitch amplitude) of the settled runs
     start, how = start_state(case, float(speeds[0]))
     total = 2 * len(speeds)
     done = 0
@@ -263,6 +271,7 @@ def march(case: Case, speeds, settings: MarchSettings | None = None, progress=No
             statuses[k] = run.status
             if run.success:
                 amplitudes[k] = _amplitude(run, index, settings.window)
+                pitches.append((float(speeds[k]), _amplitude(run, alpha, settings.window)))
                 state = run.y[-1].copy()
                 if amplitudes[k] < settings.start_amplitude:  # at rest: the noise floor
                     state = critical_perturbation(case, float(speeds[k]), settings.start_amplitude)
@@ -276,6 +285,8 @@ def march(case: Case, speeds, settings: MarchSettings | None = None, progress=No
     up, up_status, state = sweep(range(len(speeds)), start)
     down, down_status, _ = sweep(range(len(speeds) - 1, -1, -1), state)
     message = f"swept up {how}, then down from the last state"
+    found = branch_warning(case, [u for u, _ in pitches], [a for _, a in pitches])
+    warnings = () if found is None else (found.replace("points (parameter", "runs (speed"),)
     answered = (RunStatus.COMPLETED, RunStatus.OUT_OF_BOUNDS)  # past the bound: unbounded
     failed = [
         (float(u), s)
@@ -296,6 +307,7 @@ def march(case: Case, speeds, settings: MarchSettings | None = None, progress=No
         up_status=tuple(up_status),
         down_status=tuple(down_status),
         settings=settings,
-        message=message,
+        message=with_warnings(message, warnings),
         status=status,
+        warnings=warnings,
     )

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from aeroharvest import display
+from aeroharvest.analysis.validity import pitch_warning, with_warnings
 from aeroharvest.integrators import IntegratorSettings, Trajectory, integrate, kernels
 from aeroharvest.model import AeroelasticSystem, Case
 from aeroharvest.results import Outcome
@@ -74,6 +75,8 @@ class TimeHistory(Outcome):
         The run's settings and step counts.
     trajectory : Trajectory
         The integrator's result.
+    warnings : tuple of str, optional
+        Where the run leaves the model's validity (a pitch beyond ``aero.max_pitch``).
 
     See Also
     --------
@@ -99,6 +102,7 @@ class TimeHistory(Outcome):
     method: str
     settings: dict = field(default_factory=dict)
     trajectory: Trajectory = field(repr=False)
+    warnings: tuple[str, ...] = ()
 
     __repr__ = display.text_repr
     _repr_html_ = display.html_repr
@@ -164,6 +168,7 @@ class TimeHistory(Outcome):
             "samples": len(self.t),
             "t_end": float(self.t[-1]) if len(self.t) else None,
             "final_state": dict(zip(self.labels, self.y[-1].tolist(), strict=True)),
+            "warnings": list(self.warnings),
             "settings": dict(self.settings),
             "case": self.case.to_dict(),
         }
@@ -284,6 +289,11 @@ def simulate(
         record["save_every"] = save_every
     for name in ("t", "y"):
         getattr(run, name).setflags(write=False)
+    found = None
+    if run.status == kernels.SUCCESS:  # a run that failed says so: its pitch is not a result
+        largest = float(np.max(np.abs(run.y[:, system.index("alpha")])))
+        found = pitch_warning(case, largest, " in the run", what="|alpha|")
+    warnings = () if found is None else (found,)
     return TimeHistory(
         case=case,
         speed=speed,
@@ -291,7 +301,8 @@ def simulate(
         y=run.y,
         labels=system.labels,
         status=STATUS_NAMES[run.status],
-        message=run.message,
+        message=with_warnings(run.message, warnings),
+        warnings=warnings,
         method=settings.method,
         settings=record,
         trajectory=run,

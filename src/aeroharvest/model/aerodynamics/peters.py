@@ -62,9 +62,11 @@ from typing import ClassVar, SupportsInt
 import numpy as np
 
 from aeroharvest.model.aerodynamics.thin_airfoil import (
+    ATTACHED_FLOW_PITCH,
     ThinAirfoilTerms,
     check_elastic_axis,
     check_mass_ratio,
+    check_max_pitch,
 )
 from aeroharvest.model.loads import LinearLoads, impedance_doc
 from aeroharvest.validation import ParameterError
@@ -266,6 +268,9 @@ class PetersAerodynamics:
         Elastic-axis position in semichords aft of mid-chord.
     states : int, optional
         Number ``N`` of inflow states, 1 to 10 (default 6; module docstring says why not more).
+    max_pitch : float, optional
+        The pitch amplitude up to which the model's attached-flow loads are taken as valid, rad
+        (default 10 degrees); results beyond it carry a warning.
 
     Raises
     ------
@@ -282,6 +287,7 @@ class PetersAerodynamics:
     mu: float
     a: float
     states: int = DEFAULT_STATES
+    max_pitch: float = ATTACHED_FLOW_PITCH
 
     model_name = "peters"
     reading = "canonical (c = 2b)"
@@ -291,6 +297,7 @@ class PetersAerodynamics:
         set_ = object.__setattr__
         set_(self, "mu", check_mass_ratio(self.mu))
         set_(self, "a", check_elastic_axis(self.a))
+        set_(self, "max_pitch", check_max_pitch(self.max_pitch))
         set_(self, "states", check_states(self.states))
 
     @property

@@ -16,9 +16,11 @@ from typing import ClassVar
 import numpy as np
 
 from aeroharvest.model.aerodynamics.thin_airfoil import (
+    ATTACHED_FLOW_PITCH,
     ThinAirfoilTerms,
     check_elastic_axis,
     check_mass_ratio,
+    check_max_pitch,
 )
 from aeroharvest.model.loads import LinearLoads, impedance_doc
 from aeroharvest.validation import ParameterError, check_range
@@ -42,6 +44,9 @@ class QuasiSteadyAerodynamics:
     extra_pitch_damping : bool, optional
         Keep the last term of Eq. (2), ``-(1/16) rho U c^3 pi alpha_dot`` (canonical: yes). It is
         absent from Theodorsen's quasi-steady limit; off, the loads are Theodorsen's with C = 1.
+    max_pitch : float, optional
+        The pitch amplitude up to which the model's attached-flow loads are taken as valid, rad
+        (default 10 degrees); results beyond it carry a warning.
 
     Raises
     ------
@@ -60,6 +65,7 @@ class QuasiSteadyAerodynamics:
     a: float
     chord: float = CANONICAL_CHORD
     extra_pitch_damping: bool = True
+    max_pitch: float = ATTACHED_FLOW_PITCH
 
     model_name = "quasi-steady"
     state_labels = ()
@@ -70,6 +76,7 @@ class QuasiSteadyAerodynamics:
         set_ = object.__setattr__
         set_(self, "mu", check_mass_ratio(self.mu))
         set_(self, "a", check_elastic_axis(self.a))
+        set_(self, "max_pitch", check_max_pitch(self.max_pitch))
         set_(self, "chord", check_range("aero.chord", self.chord, above=0.0, meaning="c / b"))
         if not isinstance(self.extra_pitch_damping, bool):
             raise ParameterError(

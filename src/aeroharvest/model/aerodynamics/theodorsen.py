@@ -28,9 +28,11 @@ import numpy as np
 from scipy.special import hankel2e
 
 from aeroharvest.model.aerodynamics.thin_airfoil import (
+    ATTACHED_FLOW_PITCH,
     ThinAirfoilTerms,
     check_elastic_axis,
     check_mass_ratio,
+    check_max_pitch,
 )
 from aeroharvest.model.loads import LinearLoads, impedance_doc
 from aeroharvest.validation import ParameterError
@@ -117,6 +119,9 @@ class TheodorsenAerodynamics:
         Mass ratio ``m / (pi rho b^2)``.
     a : float
         Elastic-axis position in semichords aft of mid-chord.
+    max_pitch : float, optional
+        The pitch amplitude up to which the model's attached-flow loads are taken as valid, rad
+        (default 10 degrees); results beyond it carry a warning.
 
     Raises
     ------
@@ -133,6 +138,7 @@ class TheodorsenAerodynamics:
 
     mu: float
     a: float
+    max_pitch: float = ATTACHED_FLOW_PITCH
 
     model_name = "theodorsen"
     state_labels = ()
@@ -144,6 +150,7 @@ class TheodorsenAerodynamics:
         set_ = object.__setattr__
         set_(self, "mu", check_mass_ratio(self.mu))
         set_(self, "a", check_elastic_axis(self.a))
+        set_(self, "max_pitch", check_max_pitch(self.max_pitch))
 
     def loads(self, speed: float) -> LinearLoads:
         """Refused: C(k) has no finite-state realisation (raises :class:`ParameterError`).

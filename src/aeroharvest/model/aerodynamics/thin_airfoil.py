@@ -16,16 +16,33 @@ the Wagner-lagged ``Q_eff`` for the unsteady one.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from aeroharvest.validation import check_range
 
+#: The pitch amplitude up to which the attached-flow (thin-airfoil) loads of every model are taken
+#: as valid, radians (10 degrees): the linear loads lose their validity towards static stall, about
+#: 10 to 15 degrees for common sections. A case sets its own with ``aero.max_pitch``.
+ATTACHED_FLOW_PITCH = math.radians(10.0)
+
 
 def check_mass_ratio(mu: object) -> float:
     """``mu = m / (pi rho b^2)``, > 0."""
     return check_range("aero.mu", mu, above=0.0)
+
+
+def check_max_pitch(value: object) -> float:
+    """The attached-flow range of pitch, radians: > 0 and below pi/2."""
+    return check_range(
+        "aero.max_pitch",
+        value,
+        above=0.0,
+        below=math.pi / 2,
+        meaning="the pitch amplitude, rad, up to which the loads are valid",
+    )
 
 
 def check_elastic_axis(a: object) -> float:

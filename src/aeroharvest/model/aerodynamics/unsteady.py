@@ -20,9 +20,11 @@ from typing import ClassVar
 import numpy as np
 
 from aeroharvest.model.aerodynamics.thin_airfoil import (
+    ATTACHED_FLOW_PITCH,
     ThinAirfoilTerms,
     check_elastic_axis,
     check_mass_ratio,
+    check_max_pitch,
 )
 from aeroharvest.model.loads import LinearLoads, impedance_doc
 from aeroharvest.validation import ParameterError, check_range
@@ -76,6 +78,9 @@ class UnsteadyAerodynamics:
         Elastic-axis position in semichords aft of mid-chord.
     wagner : WagnerApproximation, optional
         The Wagner-function approximation (R.T. Jones' by default).
+    max_pitch : float, optional
+        The pitch amplitude up to which the model's attached-flow loads are taken as valid, rad
+        (default 10 degrees); results beyond it carry a warning.
 
     Raises
     ------
@@ -92,6 +97,7 @@ class UnsteadyAerodynamics:
     mu: float
     a: float
     wagner: WagnerApproximation = field(default_factory=WagnerApproximation)
+    max_pitch: float = ATTACHED_FLOW_PITCH
 
     model_name = "unsteady"
     state_labels = ("x1", "x2")
@@ -103,6 +109,7 @@ class UnsteadyAerodynamics:
         set_ = object.__setattr__
         set_(self, "mu", check_mass_ratio(self.mu))
         set_(self, "a", check_elastic_axis(self.a))
+        set_(self, "max_pitch", check_max_pitch(self.max_pitch))
 
     def loads(self, speed: float) -> LinearLoads:
         """Linear loads and lag-state dynamics at one speed.
