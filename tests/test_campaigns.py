@@ -67,7 +67,17 @@ def leftovers(folder: Path) -> list[str]:
     )
 
 
-def check_outcome(result, folder: Path, before: set[str]) -> None:
+def snapshot(folder: Path) -> dict[str, tuple[int, int]]:
+    """Every path under ``folder`` with its size and modification time (a file touched changes
+    one of them)."""
+    out = {}
+    for path in folder.rglob("*"):
+        info = path.lstat()
+        out[str(path.relative_to(folder))] = (info.st_size, info.st_mtime_ns)
+    return out
+
+
+def check_outcome(result, folder: Path, before: dict[str, tuple[int, int]]) -> None:
     """The contract every input is held to."""
     if result.exception is not None and not isinstance(result.exception, SystemExit):
         import traceback
@@ -79,8 +89,10 @@ def check_outcome(result, folder: Path, before: set[str]) -> None:
         lines = result.stderr.splitlines()
         assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
         assert result.stdout == "", result.stdout
-        now = {str(p.relative_to(folder)) for p in folder.rglob("*")}
-        assert now <= before, f"a refused command wrote {sorted(now - before)}"
+        now = snapshot(folder)
+        assert now.keys() <= before.keys(), f"a refused command wrote {sorted(now - before.keys())}"
+        touched = sorted(k for k in now if now[k] != before[k] and not (folder / k).is_dir())
+        assert not touched, f"a refused command touched {touched}"
     elif result.exit_code == 4 and not result.stdout:  # a numerical failure, said in one line
         lines = result.stderr.splitlines()
         assert len(lines) == 1 and lines[0].startswith("error: numerical failure"), result.stderr
@@ -267,10 +279,32 @@ def case_documents(draw):
 CASE_FILE_KINDS = 11 + len(VALUE_KINDS) + 8  # mutations, value kinds, damages (reported)
 
 
-def run_case_file(folder: Path, data: bytes) -> None:
+#: Every command that takes a case, with cheap settings: a generated case file that loads runs in
+#: each (the new commands first in the list).
+CASE_COMMANDS = {
+    "hopf": [],
+    "branch": ["--to", "2.1", "--max-points", "15"],
+    "boundary": ["--param", "harvester.kappa=2e-6:8e-6", "--points", "3"],
+    "march": ["--speeds", "1.9:2.2:3", "--settle", "60", "--window", "20", "--dt", "0.05"],
+    "flutter": [],
+    "lco": ["--speed", "2.1", "--method", "rk4", "--dt", "0.05", "--max-time", "300"],
+    "search": ["--t-end", "10", "--step", "0.5", "--max-speed", "3", "--method", "rk4"],
+}
+
+
+def _statuses(command: str) -> set[str]:
+    from aeroharvest.status import FAMILIES
+
+    return {m.value for family, names in FAMILIES.items() if command in names for m in family}
+
+
+CASE_COMMAND_STATUSES = {command: _statuses(command) for command in CASE_COMMANDS}
+
+
+def run_case_file(folder: Path, data: bytes, command: str = "flutter") -> None:
     path = folder / "case.toml"
     path.write_bytes(data)
-    before = {str(p.relative_to(folder)) for p in folder.rglob("*")}
+    before = snapshot(folder)
     with no_hang():
         shown = CliRunner().invoke(main, ["show", str(path), "--toml"])
     check_outcome(shown, folder, before)
@@ -278,11 +312,15 @@ def run_case_file(folder: Path, data: bytes) -> None:
     if shown.exit_code == 0:
         # what loads, runs; and it is written back as a case file that loads to the same case
         assert load_case(path) == load_case(_write(folder / "again.toml", shown.stdout))
+        before = snapshot(folder)
+        args = CASE_COMMANDS[command]
         with no_hang():
-            result = CliRunner().invoke(main, ["flutter", str(path), "--json"])
-        check_outcome(result, folder, before | {"again.toml"})
-        if result.exit_code in (0, 3):
-            assert json.loads(result.stdout)["status"] in ("flutter", "stable", "unstable-at-start")
+            result = CliRunner().invoke(main, [command, str(path), *args, "--json"])
+        check_outcome(result, folder, before)
+        note_event(f"case file, {command} exit {result.exit_code}")
+        if result.exit_code in (0, 3, 4) and result.stdout:
+            status = json.loads(result.stdout)["status"]
+            assert status in CASE_COMMAND_STATUSES[command], (command, status)
 
 
 def _write(path: Path, text: str) -> Path:
@@ -296,14 +334,19 @@ def _write(path: Path, text: str) -> Path:
     derandomize=True,
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
-@given(document=case_documents())
-def test_generated_case_files_run_or_are_refused_in_one_line(tmp_path, document):
+@given(document=case_documents(), command=st.sampled_from(sorted(CASE_COMMANDS)))
+def test_generated_case_files_run_or_are_refused_in_one_line(tmp_path, document, command):
     data, _kinds = document
     folder = tmp_path / "case"
     folder.mkdir(exist_ok=True)
     for child in folder.iterdir():
         child.unlink()
-    run_case_file(folder, data)
+    run_case_file(folder, data, command)
+
+
+@pytest.mark.parametrize("command", sorted(CASE_COMMANDS))
+def test_a_case_file_runs_in_every_command(tmp_path, command):
+    run_case_file(tmp_path, toml_document(json.loads(json.dumps(BASE))).encode(), command)
 
 
 @pytest.mark.parametrize("kind", sorted(VALUE_KINDS))
@@ -371,6 +414,14 @@ SETS = {
     "given twice": ["--set", "structure.delta=1", "--set", "structure.delta=2"],
 }
 
+#: The parameter of a Hopf point or a branch.
+PARAMS = {"speed": None, "kappa": "harvester.kappa", "cubic": "structure.beta", "initial condition":
+          "initial.h", "unknown": "harvester.kapa", "not numeric": "aero.model", "empty": "",
+          "section": "harvester"}  # fmt: skip
+#: A search range LOW:HIGH.
+RANGES = {"omitted": None, "valid": "1:3", "reversed": "3:1", "nan": "nan:2", "one value": "2",
+          "words": "a:b", "negative": "-1:2", "huge": "0:1e308", "empty": ""}  # fmt: skip
+
 BAD_NUMBERS = {"zero": "0", "negative": "-1", "nan": "nan", "infinity": "inf", "huge": "1e308",
                "not a number": "abc", "empty": ""}  # fmt: skip
 
@@ -390,6 +441,7 @@ def outputs(folder: Path, suffix: str) -> dict[str, str | None]:
         "directory": str(folder / "a-dir"),
         "unwritable": f"/proc/out{suffix}",
         "unrelated file": str(folder / "unrelated.dat"),
+        "the case file": str(folder / "good.toml"),
         "under a file": str(folder / "unrelated.dat" / f"out{suffix}"),
     }
 
@@ -445,6 +497,50 @@ def command_slots(folder: Path, make: bool = True) -> dict[str, list[tuple[str, 
             ("--max-speed", numbers({"3": "3", "below start": "0.5"}), "valid 3"),
             ("--speed-tol", numbers({"1e-3": "1e-3"}), "valid 1e-3"),
             ("--method", {"rk4": "rk4", "rkf45": "rkf45", "unknown": "euler"}, "rk4"),
+            ("--json", {"no": None, "yes": ""}, "yes"),
+        ],
+        # the commands added with the bifurcation analyses (issue 18: the new ones first)
+        "hopf": common
+        + [
+            ("--param", PARAMS, "speed"),
+            ("--speed", numbers({"omitted": None, "2": "2", "zero": "0"}), "valid omitted"),
+            ("--range", RANGES, "omitted"),
+            ("--json", {"no": None, "yes": ""}, "yes"),
+        ],
+        "branch": common
+        + [
+            ("--param", PARAMS, "speed"),
+            ("--speed", numbers({"omitted": None, "2": "2"}), "valid omitted"),
+            ("--to", numbers({"2.1": "2.1", "below the Hopf point": "1.5", "far": "50"}), "valid 2.1"),
+            ("--at", {"none": None, "inside": "2.06", "outside": "5", "duplicate": "2.06,2.06",
+                      "nan": "nan", "words": "a,b", "empty": "", "many": ",".join(["2.05"] * 1000)}, "none"),
+            ("--max-points", numbers({"15": "15", "default": None}), "valid 15"),
+            ("--from-lco", numbers({"none": None, "cycle": "2.1", "decaying": "1.5"}), "valid none"),
+            ("--hopf-range", RANGES, "omitted"),
+            ("--out", outputs(folder, ".nc"), "none"),
+            ("--json", {"no": None, "yes": ""}, "yes"),
+        ],
+        "boundary": common
+        + [
+            ("--param", {"kappa": "harvester.kappa=2e-6:8e-6", "reversed": "harvester.kappa=8e-6:2e-6",
+                         "cubic": "structure.beta=0:2", "speed": "speed=1:3", "no range": "harvester.kappa",
+                         "initial condition": "initial.h=0:1", "unknown": "harvester.kapa=1:2",
+                         "not numeric": "aero.model=1:2", "nan": "harvester.kappa=nan:1e-6",
+                         "one value": "harvester.kappa=2e-6:2e-6", "empty": ""}, "kappa"),
+            ("--points", numbers({"3": "3", "1": "1", "10^8": "100000000"}), "valid 3"),
+            ("--folds", {"no": None, "yes": ""}, "no"),
+            ("--out", outputs(folder, ".nc"), "none"),
+            ("--json", {"no": None, "yes": ""}, "yes"),
+        ],
+        "march": common
+        + [
+            ("--speeds", {"range": "1.9:2.2:3", "one": "2:2:1", "reversed": "2.2:1.9:3",
+                          "10^8 speeds": "1:3:100000000", "nan": "nan:2:3", "words": "a:b:c",
+                          "no count": "1.9:2.2", "count 0": "1.9:2.2:0", "negative": "-1:2:3"}, "range"),
+            ("--settle", numbers({"60": "60", "10^9": "1e9"}), "valid 60"),
+            ("--window", numbers({"20": "20", "longer than settle": "500"}), "valid 20"),
+            ("--dt", numbers({"0.05": "0.05", "default": None}), "valid 0.05"),
+            ("--out", outputs(folder, ".nc"), "none"),
             ("--json", {"no": None, "yes": ""}, "yes"),
         ],
         "sweep": common
@@ -534,7 +630,7 @@ def build(command: str, slots, chosen: dict[str, str], junk: str) -> list[str]:
             args += value
         elif value is None:
             continue
-        elif value == "" and option in ("--json", "--toml", "--force"):
+        elif value == "" and option in ("--json", "--toml", "--force", "--folds"):
             args.append(option)
         else:
             args += [option, value]
@@ -558,11 +654,21 @@ def run_command(folder: Path, args: list[str]) -> None:
     for path in list(folder.rglob("out*")) + [folder / "sub"]:  # outputs of the last run
         if path.is_file():
             path.unlink()
-    before = {str(p.relative_to(folder)) for p in folder.rglob("*")}
+    unrelated = folder / "unrelated.dat"
+    if unrelated.exists() and unrelated.read_bytes() != b"not ours":  # overwritten with --force
+        unrelated.write_text("not ours")
+    good = folder / "good.toml"
+    if good.exists() and not good.read_bytes().startswith(b"name"):
+        good.write_text(to_toml(load_case("seed-unsteady")))
+    before = snapshot(folder)
     started = time.monotonic()
     with no_hang():
         result = CliRunner().invoke(main, args)
     check_outcome(result, folder, before)
+    if "--force" not in args:  # whatever the outcome, only a command's new outputs are written
+        now = snapshot(folder)
+        touched = sorted(k for k in before if k in now and now[k] != before[k] and (folder / k).is_file())
+        assert not touched, f"{args[0]} overwrote {touched} without --force"
     note_event(f"{args[0]} exit {result.exit_code}")
     assert time.monotonic() - started < HANG
 
@@ -596,9 +702,13 @@ def test_every_kind_of_command_line_input(workspace, command, option, kind):
     run_command(folder, build(command, slots[command], chosen, junk))
 
 
+#: The commands added with the bifurcation analyses, fuzzed on their own first (issue 18).
+NEW_COMMANDS = ("hopf", "branch", "boundary", "march")
+
+
 @st.composite
-def command_lines(draw, slots):
-    command = draw(st.sampled_from(sorted(slots)))
+def command_lines(draw, slots, commands=None):
+    command = draw(st.sampled_from(sorted(commands or slots)))
     chosen = {  # each option at its cheap default half of the time: more of them run
         option: draw(st.one_of(st.just(base), st.sampled_from(sorted(choices))))
         for option, choices, base in slots[command]
@@ -623,6 +733,18 @@ def generated_workspace(tmp_path_factory):
         folder = tmp_path_factory.mktemp("generated")
         _SLOTS_FOLDER["w"] = (folder, command_slots(folder))
     return _SLOTS_FOLDER["w"]
+
+
+@settings(
+    max_examples=200,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+@given(data=st.data())
+def test_generated_command_lines_of_the_new_commands(tmp_path_factory, data):
+    folder, slots = generated_workspace(tmp_path_factory)
+    run_command(folder, data.draw(command_lines(slots, NEW_COMMANDS)))
 
 
 @settings(
