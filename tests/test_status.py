@@ -42,6 +42,8 @@ EVERY_STATUS = {
     "max-points": 4,
     "diverged": 3,
     "returned-to-equilibrium": 3,
+    "edge-of-range": 3,
+    "unreachable": 3,
     # boundaries and marches
     "traced": 0,
     "incomplete": 3,

@@ -229,6 +229,20 @@ class BranchStatus(Status):
         "lower continuation.min_step or continuation.tolerance",
     )
     UNBOUNDED = "unbounded", NO_ANSWER, "the cycles grew past the displacement bound"
+    EDGE_OF_RANGE = (
+        "edge-of-range",
+        NO_ANSWER,
+        "the branch reached the edge of the parameter's valid range (harvester.kappa >= 0, "
+        "harvester.lam > 0, ...) before its end value",
+    )
+    UNREACHABLE = (
+        "unreachable",
+        NO_ANSWER,
+        "the end value lies on the side of the Hopf point without cycles, and the branch ended "
+        "without turning back to it",
+        "give an end value on the side where the cycles branch off, or start from a cycle found "
+        "by lco",
+    )
     NOT_CONVERGED = (
         "not-converged",
         NOT_ESTABLISHED,

@@ -91,7 +91,9 @@ def parameter_options(command):
         default="speed",
         show_default=True,
         metavar="KEY",
-        help="The parameter: speed, or a numeric case key (harvester.kappa, stiffness.pitch.cubic).",
+        help="The parameter: speed, or a case key of the structure, the aerodynamics or the "
+        "harvester (harvester.kappa); for branch also of the nonlinear stiffness "
+        "(stiffness.pitch.cubic, from --from-lco).",
     )(command)
 
 

@@ -20,10 +20,11 @@ import numpy as np
 from scipy.optimize import brentq
 
 from aeroharvest import display
+from aeroharvest.analysis.bifurcation.families import check_parameter
 from aeroharvest.analysis.bifurcation.hopf import HopfPoint, hopf
 from aeroharvest.model import Case
 from aeroharvest.model.case import check_case
-from aeroharvest.model.keys import check_key, with_values
+from aeroharvest.model.keys import with_values
 from aeroharvest.results import Outcome
 from aeroharvest.status import BoundaryStatus, HopfStatus
 from aeroharvest.validation import ParameterError
@@ -252,7 +253,7 @@ def hopf_boundary(
     [1.9811, 2.0167, 2.0847]
     """
     case = check_case(case)
-    check_key(parameter, numeric=True, role="parameter")
+    parameter = check_parameter(parameter, "boundary")
     values = np.asarray(values, dtype=float)
     if values.ndim != 1 or values.size < 2 or np.any(np.diff(values) <= 0):
         raise ParameterError(f"{parameter} values must be at least two, increasing")

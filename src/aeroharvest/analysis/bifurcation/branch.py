@@ -40,8 +40,9 @@ class ContinuationSettings:
     tolerance, max_iterations : float, int
         Newton's method: largest scaled residual, and iterations before a step is halved.
     start_offset : float, optional
-        From a Hopf point, the first cycle is at ``p_H + start_offset max(|p_H|, 1)`` on the side
-        where cycles exist.
+        From a Hopf point, the first cycle is at ``p_H + start_offset M`` on the side where
+        cycles exist, ``M`` the parameter's own magnitude: ``max(|U_H|, 1)`` for the speed,
+        ``|p_H|`` (at least a thousandth of the range searched) for a case key.
     locate_tolerance : float, optional
         Bifurcations and user points are located to this width of arclength (relative).
     steps_per_cycle : int, optional
@@ -49,8 +50,11 @@ class ContinuationSettings:
     displacement_bound : float, optional
         A cycle whose ``|h|`` or ``|alpha|`` passes this ends the branch (unbounded).
     parameter_scale : float or None, optional
-        The parameter's unit in the arclength (default: its value at the start, at least 1e-3):
-        set it where the start is near zero but the branch spans much more.
+        The parameter's unit in the arclength (default: its value at the start, at least 1e-3
+        for the speed and a thousandth of ``M`` for a case key, so that ``harvester.kappa``
+        about ``5e-6`` steps in its own units): set it where the start is near zero but the
+        branch spans much more. The branch never steps outside the key's valid range: it ends
+        there with the status ``"edge-of-range"``.
 
     Raises
     ------

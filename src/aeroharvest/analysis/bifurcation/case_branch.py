@@ -19,7 +19,7 @@ from aeroharvest.analysis.linear.dispatch import linear_flutter
 from aeroharvest.integrators.driver import flow
 from aeroharvest.model import Case
 from aeroharvest.model.case import check_case
-from aeroharvest.status import CycleStatus, HopfStatus
+from aeroharvest.status import BranchStatus, CycleStatus, HopfStatus
 from aeroharvest.validation import ParameterError, check_range
 
 
@@ -67,8 +67,22 @@ def _start_from_cycle(
     return _Start(np.array(states), period0, value0, scale, None)
 
 
-def _start_from_hopf(hopf_point: HopfPoint, settings: ContinuationSettings) -> _Start:
-    """The small cycle the Hopf point predicts just beside it, on the side where cycles exist."""
+def _magnitude(axis: ParameterAxis, value: float, hopf_range: tuple[float, float] | None) -> float:
+    """The parameter's own magnitude near ``value``, the unit of the start offset: for the speed
+    ``max(|U_H|, 1)``; for a case key ``|p_H|``, at least a thousandth of the range searched
+    (``harvester.kappa`` about ``5e-6`` moves in steps of its own size, not of 1)."""
+    if axis.is_speed:
+        return max(abs(value), 1.0)
+    width = 0.0 if hopf_range is None else abs(float(hopf_range[1]) - float(hopf_range[0]))
+    magnitude = max(abs(value), 1e-3 * width)
+    return magnitude if magnitude > 0 else 1.0
+
+
+def _start_from_hopf(
+    hopf_point: HopfPoint, settings: ContinuationSettings, magnitude: float
+) -> _Start:
+    """The small cycle the Hopf point predicts just beside it, on the side where cycles exist,
+    at ``start_offset`` times the parameter's ``magnitude`` from it."""
     if hopf_point.status != HopfStatus.FOUND:
         raise ParameterError(f"start = 'hopf': no Hopf point: {hopf_point.message}")
     if hopf_point.amplitude_coefficient is None:
@@ -81,7 +95,7 @@ def _start_from_hopf(hopf_point: HopfPoint, settings: ContinuationSettings) -> _
     assert hopf_point.q is not None
     m = settings.segments
     side = np.sign(hopf_point.amplitude_coefficient)
-    value0 = hopf_point.value + side * settings.start_offset * max(abs(hopf_point.value), 1.0)
+    value0 = hopf_point.value + side * settings.start_offset * magnitude
     amplitude_h = hopf_point.predicted_amplitude(value0)
     period0 = 2 * np.pi / hopf_point.frequency
     times = np.arange(m) * period0 / m
@@ -89,6 +103,31 @@ def _start_from_hopf(hopf_point: HopfPoint, settings: ContinuationSettings) -> _
     states = amplitude_h * np.real(q[None, :] * np.exp(1j * hopf_point.frequency * times)[:, None])
     scale = np.maximum(np.abs(q), 1e-9 * np.abs(q).max())
     return _Start(states, period0, value0, scale, side, hopf_point)
+
+
+def _target_status(
+    first: _Start, stop: float, status: BranchStatus, message: str, parameter: str
+) -> tuple[BranchStatus, str]:
+    """The branch's status, ``"unreachable"`` where ``stop`` lies on the side of the Hopf point
+    without cycles and the branch ended without turning back to it (a fold can bring it back:
+    the branch is continued all the same)."""
+    hopf_point = first.hopf
+    if (
+        first.direction is None
+        or hopf_point is None
+        or hopf_point.value is None
+        or np.sign(stop - hopf_point.value) == first.direction
+        or status in (BranchStatus.REACHED, BranchStatus.REACHED_BIFURCATION)
+    ):
+        return status, message
+    where = "above" if stop > hopf_point.value else "below"
+    other = "below" if where == "above" else "above"
+    return BranchStatus.UNREACHABLE, (
+        f"stop = {stop:g} lies {where} the Hopf point {parameter} = {hopf_point.value:.8g}, "
+        f"where the {hopf_point.criticality} Hopf point has no cycles: the branch ran {other} "
+        f"it and never turned back ({message}); give an end value {other} "
+        f"{hopf_point.value:.8g}, or start from a cycle found by lco on the side of stop"
+    )
 
 
 def continue_cycles(
@@ -166,11 +205,17 @@ def continue_cycles(
         if parameter != "speed" and speed is None:
             speed = start.speed
         case = start.case
-    axis = ParameterAxis(case, parameter, speed)
+    axis = ParameterAxis(case, parameter, speed, role="continuation")
     if axis.is_speed:
         check_range("stop", stop, above=0.0)
         for v in at:
             check_range("at", v, above=0.0)
+    else:  # a value the key cannot take is no end and no user point
+        for name, values in (("stop", [stop]), ("at", at)):
+            for v in values:
+                why = axis.admits(check_range(name, v))
+                if why is not None:
+                    raise ParameterError(f"{name} = {v!r}: {why}", field=name, value=v)
     if not case.aero.time_domain:
         raise ParameterError(
             f"aero.model = {case.aero.model_name!r} cannot march in time: continue cycles with "
@@ -179,12 +224,16 @@ def continue_cycles(
     linear = linear_flutter(case) if axis.is_speed else None
     if isinstance(start, LimitCycle):
         first = _start_from_cycle(start, axis, settings)
+        magnitude = 1.0 if axis.is_speed else axis.unit
     elif start == "hopf":
         if linear is not None and hopf_range is None:
             hopf_point = hopf_of_flutter(case, linear)  # the speed found above
         else:
             hopf_point = hopf(case, parameter, speed=speed, range=hopf_range)
-        first = _start_from_hopf(hopf_point, settings)
+        magnitude = 1.0
+        if hopf_point.value is not None:
+            magnitude = _magnitude(axis, hopf_point.value, hopf_range)
+        first = _start_from_hopf(hopf_point, settings, magnitude)
     else:
         raise ParameterError(f"start = {start!r}: 'hopf' or a LimitCycle")
     trace = continue_family(
@@ -200,9 +249,12 @@ def continue_cycles(
         until=until,
         divergence=None if linear is None else linear.divergence_speed,
         parameter=parameter,
+        # the arclength's unit: the parameter's own size (1e-3 of it at least), not 1e-3
+        parameter_scale=None if axis.is_speed else max(abs(first.value), 1e-3 * magnitude),
         settings=settings,
         progress=progress,
     )
+    status, message = _target_status(first, stop, trace.status, trace.message, parameter)
     return CycleBranch(
         case=case,
         parameter=axis.describe(),
@@ -210,8 +262,8 @@ def continue_cycles(
         points=trace.points,
         bifurcations=trace.bifurcations,
         hopf=first.hopf,
-        status=trace.status,
-        message=trace.message,
+        status=status,
+        message=message,
         settings=settings,
         linear_flutter_speed=None if linear is None else linear.speed,
     )

@@ -18,6 +18,7 @@ or from a cycle found by :func:`~aeroharvest.analysis.cycles.limit_cycle.limit_c
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -126,6 +127,10 @@ class Continuation:
         self.ds = settings.step
         self.node: _Node | None = None
         self.first_size = 0.0
+        self.edge: str | None = None  # why the parameter can go no further, once it cannot
+        self.on_stop = False  # the last step ended exactly on stop (at the range's edge)
+        self.passed: set[float] = set()  # the user's values the branch passed
+        self.located: set[float] = set()  # and those where it found the cycle
 
     # --- points --------------------------------------------------------------------------------
 
@@ -293,11 +298,32 @@ class Continuation:
         ]
         left = None
         for v in sorted(crossing, key=lambda v: abs(v - base.value)):
+            self.passed.add(v)
             found = self.crossing_point(base, new, ds, v, left)
             if found is not None:
+                self.located.add(v)
                 self.points.append(self.point_of(found, "user"))
                 left = found
         return left
+
+    def missing_targets(self) -> str:
+        """The user's values without a point, in words ("" where every one has its points)."""
+        low = min((p.value for p in self.points), default=float("nan"))
+        high = max((p.value for p in self.points), default=float("nan"))
+        unreached = [v for v in self.targets if v not in self.passed]
+        unlocated = [v for v in self.targets if v in self.passed and v not in self.located]
+        words = []
+        if unreached:
+            words.append(
+                f"at = {', '.join(f'{v:g}' for v in unreached)} not reached: the branch spans "
+                f"{self.parameter} = {low:.8g} to {high:.8g}"
+            )
+        if unlocated:
+            words.append(
+                f"at = {', '.join(f'{v:g}' for v in unlocated)} passed but not located (Newton "
+                "did not converge there)"
+            )
+        return "; ".join(words)
 
     # --- the march -----------------------------------------------------------------------------
 
@@ -306,10 +332,83 @@ class Continuation:
         self.status, self.message = status, message
         return False
 
+    def outside(self, x: np.ndarray) -> str | None:
+        """Why the parameter cannot take the value of the unknowns ``x`` (None: it can)."""
+        admits = getattr(self.family, "admits", None)
+        return None if admits is None else admits(self.problem.unpack(x)[2])
+
+    def to_edge(self, base: _Node, why: str) -> Solution | None:
+        """The step from ``base`` to (just inside) the edge of the parameter's valid range, which
+        the predictor at ``ds`` passes: the longest step whose predictor stays inside (by
+        bisection), corrected; None, and the branch ended at ``base``, where it cannot be. An end
+        value between ``base`` and the edge (or on it: ``harvester.kappa = 0``) is reached
+        instead, the cycle there found with the parameter held."""
+        at_stop = self.towards_stop(base, self.predict(base, self.ds))
+        if at_stop is not None:
+            return at_stop
+        inside, outside = 0.0, self.ds
+        while outside - inside > 1e-9 * outside:
+            middle = 0.5 * (inside + outside)
+            if self.outside(self.predict(base, middle)) is None:
+                inside = middle
+            else:
+                outside = middle
+        if inside >= self.settings.min_step:
+            # the parameter held on the edge (Newton's iterates cannot stray outside), else the
+            # arclength half-way there
+            solution = self.held_at(
+                base, inside, self.problem.unpack(self.predict(base, inside))[2]
+            )
+            if solution is None:
+                solution = self.correct(base, 0.5 * inside)
+                if solution is not None:
+                    self.ds = 0.5 * inside
+            if solution is not None:
+                self.edge = why
+                return solution
+        self.end_at_edge(base.value, why)
+        return None
+
+    def towards_stop(self, base: _Node, predicted: np.ndarray) -> Solution | None:
+        """The cycle at ``stop``, where ``stop`` lies between ``base`` and the ``predicted``
+        unknowns (Newton with the parameter held, from the predictor there); None otherwise."""
+        problem = self.problem
+        value = problem.unpack(predicted)[2]
+        slope = base.tangent[-1]
+        if (base.value - self.stop) * (value - self.stop) >= 0 or slope == 0:
+            return None
+        s = (self.stop / problem.value_scale - base.solution.x[-1]) / slope
+        solution = self.held_at(base, s, self.stop)
+        if solution is not None:
+            self.on_stop = True
+        return solution
+
+    def held_at(self, base: _Node, s: float, value: float) -> Solution | None:
+        """The cycle at parameter ``value`` from the predictor ``s`` along ``base``'s tangent
+        (Newton with the parameter held); ``ds`` set to ``s``, the arclength to it."""
+        guess = self.predict(base, s)
+        guess[-1] = value / self.problem.value_scale
+        solution = newton(self.problem, guess, base.solution.x, fixed_value=True)
+        if solution is not None:
+            self.ds = s  # the arclength to it, for the detectors
+        return solution
+
+    def end_at_edge(self, value: float, why: str) -> bool:
+        """End the branch at the edge of the parameter's valid range."""
+        return self.end(
+            BranchStatus.EDGE_OF_RANGE,
+            f"the branch reached the edge of the valid range of {self.parameter} at "
+            f"{self.parameter} = {value:.8g} and can go no further ({why})",
+        )
+
     def advance(self, base: _Node) -> Solution | None:
-        """The corrected next point, the step halved until Newton converges; None (and the
-        branch ended) once it falls below its minimum."""
+        """The corrected next point, the step halved until Newton converges, or shortened to end
+        at the edge of the parameter's valid range; None (and the branch ended) once it falls
+        below its minimum or the parameter can go no further."""
         while True:
+            why = self.outside(self.predict(base, self.ds))
+            if why is not None:
+                return self.to_edge(base, why)
             solution = self.correct(base, self.ds)
             if solution is not None:
                 return solution
@@ -351,8 +450,10 @@ class Continuation:
                 f"{self.bifurcations[-1].point.value:.10g}",
             )
         left = self.user_points(node, new, ds)
-        if (node.value - self.stop) * (new.value - self.stop) <= 0 and new.value != node.value:
-            found = self.crossing_point(node, new, ds, self.stop, left)
+        if self.on_stop or (
+            (node.value - self.stop) * (new.value - self.stop) <= 0 and new.value != node.value
+        ):
+            found = new if self.on_stop else self.crossing_point(node, new, ds, self.stop, left)
             if found is not None:
                 self.points.append(self.point_of(found, "end"))
             return self.end(
@@ -377,6 +478,8 @@ class Continuation:
                 BranchStatus.DIVERGED,
                 f"the branch passed the static divergence speed {self.divergence:.8g}",
             )
+        if self.edge is not None:
+            return self.end_at_edge(new.value, self.edge)
         self.adapt(solution)
         return True
 
@@ -402,7 +505,8 @@ def _checked_start(family, settings: ContinuationSettings, states, max_points, a
     """The start's shape, ``max_points``, the values ``at`` and ``until``, checked."""
     if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 2:
         raise ParameterError(f"max_points = {max_points!r}: a whole number >= 2")
-    targets = [check_range("at", v) for v in at]
+    # one point per value: repeated values merged
+    targets = list(dict.fromkeys(check_range("at", v) for v in at))
     if until is not None:
         check_choice("until", until, BIFURCATIONS)
     states = np.asarray(states, dtype=float)
@@ -427,24 +531,29 @@ def continue_family(
     until: str | None = None,
     divergence: float | None = None,
     parameter: str = "p",
+    parameter_scale: float | None = None,
     settings: ContinuationSettings | None = None,
     progress: Callable[[BranchPoint], None] | None = None,
 ) -> BranchTrace:
     """The continuation itself, for any family (:class:`CaseFamily`, :class:`FieldFamily`):
     from a guess of the cycle at ``value`` (``states``, the ``(segments, n)`` starts of the
     segments, and ``period``), on towards ``stop``. ``direction`` (the sign of the first step in
-    the parameter) defaults to towards ``stop``; ``scale`` (per state) to the guess's size.
+    the parameter) defaults to towards ``stop``; ``scale`` (per state) to the guess's size;
+    ``parameter_scale`` (the parameter's unit in the arclength, where the settings give none)
+    to ``max(|value|, 1e-3)``. The family's ``admits(value)`` (None, or why not), where it has
+    one, keeps the branch inside the parameter's valid range.
     Returns the points, the bifurcations, the status and the message (see
     :func:`continue_cycles`); a first cycle that does not converge is the status
     ``"not-converged"``, with no points."""
     settings = settings or ContinuationSettings()
     stop = check_range("stop", stop)
     states, targets = _checked_start(family, settings, states, max_points, at, until)
+    targets = [v for v in targets if v != stop]  # the branch's end point is the point there
     if scale is None:
         size = np.max(np.abs(states), axis=0)
         scale = np.maximum(size / max(size[family.phase_index], 1e-300), 1e-9 * size.max())
     period0, value0 = float(period), float(value)
-    problem = ShootingProblem(family, settings, scale, period0, value0)
+    problem = ShootingProblem(family, settings, scale, period0, value0, parameter_scale)
     first = newton(problem, problem.pack(states, period0, value0), None, fixed_value=True)
     if first is None:
         status = BranchStatus.NOT_CONVERGED
@@ -473,4 +582,8 @@ def continue_family(
         progress=progress,
     )
     march.start(first, tau)
-    return march.run()
+    trace = march.run()
+    missing = march.missing_targets()
+    if missing:
+        trace = dataclasses.replace(trace, message=f"{trace.message}; {missing}")
+    return trace

@@ -197,18 +197,23 @@ class ShootingProblem:
     """The multiple-shooting problem of one branch, in scaled unknowns
     ``X = (x_0/scale, .., x_{m-1}/scale, T/T0, p/p_scale)``."""
 
-    def __init__(self, family, settings: ShootingOptions, scale, period, value):
+    def __init__(
+        self, family, settings: ShootingOptions, scale, period, value, parameter_scale=None
+    ):
         self.family = family
         self.settings = settings
         self.m = settings.segments
         self.n = len(scale)
         self.scale = np.asarray(scale, dtype=float)
         self.period_scale = float(period)
-        self.value_scale = (
-            settings.parameter_scale
-            if settings.parameter_scale is not None
-            else max(abs(float(value)), 1e-3)
-        )
+        # the settings' unit first, then the caller's (the parameter's own magnitude), then the
+        # value itself, at least 1e-3
+        if settings.parameter_scale is not None:
+            self.value_scale = float(settings.parameter_scale)
+        elif parameter_scale is not None:
+            self.value_scale = float(parameter_scale)
+        else:
+            self.value_scale = max(abs(float(value)), 1e-3)
         self._fields: dict[float, tuple] = {}
         self._direction: tuple[bytes, np.ndarray] | None = None
 
@@ -282,6 +287,9 @@ class ShootingProblem:
         states, period, value = self.unpack(x)
         if period <= 0 or not np.all(np.isfinite(x)):
             return None
+        admits = getattr(self.family, "admits", None)
+        if admits is not None and admits(value) is not None:
+            return None  # Newton strayed outside the parameter's valid range: no point there
         shot = self._shoot(value, states, period)
         if shot is None:
             return None
