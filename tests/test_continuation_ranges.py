@@ -128,3 +128,21 @@ def test_cli_branch_in_kappa_runs_and_says_what_was_not_reached():
     rows = [line for line in result.output.splitlines() if line.endswith(" user")]
     assert len(rows) == 1
     assert "at = 9e-06 not reached" in result.output
+
+
+def test_a_hopf_point_in_a_key_of_nanoscale_has_its_crossing_rate():
+    """harvester.eta is about 4e-9 (A holds 1/eta): a difference step of 1e-6 left its range
+    (eta < 0, reported as the user's mistake). sigma = dRe(lambda)/d eta, against differences
+    of the critical eigenvalue at +-1e-4 of eta_H."""
+    point = ah.hopf(QS, "harvester.eta", speed=2.05, range=(1e-9, 1e-7))
+    assert point.status == "found"
+    eta = point.value
+
+    def growth(value):
+        case = ah.with_overrides(ah.load_case(QS), [f"harvester.eta={value!r}"])
+        eigenvalues = np.linalg.eigvals(ah.AeroelasticSystem(case).state_matrix(2.05))
+        return eigenvalues[np.argmin(abs(eigenvalues.imag - point.frequency))].real
+
+    rate = (growth(eta * (1 + 1e-4)) - growth(eta * (1 - 1e-4))) / (2e-4 * eta)
+    assert abs(growth(eta)) < 1e-9
+    assert point.crossing_rate == pytest.approx(rate, rel=1e-6)
