@@ -14,8 +14,45 @@ from aeroharvest.cli.app import (
     parameter_options,
     resolve_case,
 )
-from aeroharvest.cli.support import exit_with_status, status_text, user_errors
-from aeroharvest.validation import ParameterError
+from aeroharvest.cli.support import check_speed, exit_with_status, status_text, user_errors
+from aeroharvest.validation import ParameterError, check_range
+
+#: The largest magnitude of a case key's value in a range the command line is given.
+MAX_KEY_VALUE = 1e100
+
+
+def _check_values(case, key: str, values, flag: str, speed: float | None) -> None:
+    """Speeds within the command line's bound, and values of a case key the model can compute
+    with (a state matrix that does not overflow): ``--range 0:1e308`` is an input out of range,
+    not a numerical failure."""
+    import warnings
+
+    import numpy as np
+
+    from aeroharvest.model import AeroelasticSystem
+    from aeroharvest.model.keys import value_of, with_values
+
+    if key == "speed":
+        for v in values:
+            check_speed(flag, v)
+        return
+    for v in values:
+        # no physical coefficient is near 1e100; the analyses' products of such would overflow
+        check_range(f"{flag} {key}", v, at_least=-MAX_KEY_VALUE, at_most=MAX_KEY_VALUE)
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            try:
+                matrix = AeroelasticSystem(with_values(case, {key: float(v)})).state_matrix(
+                    1.0 if speed is None else speed
+                )
+            except (ParameterError, TypeError):
+                continue  # the analysis says what is wrong with it
+        if not np.all(np.isfinite(matrix)):
+            raise ParameterError(
+                f"{flag} {key} = {v:g} is too large for the model (its state matrix overflows "
+                f"there): give values of the key's physical size (the case has "
+                f"{value_of(case, key):g})"
+            )
 
 
 @click.command()
@@ -28,12 +65,13 @@ def hopf(case, assignments, no_harvester, parameter, speed, search_range, as_jso
     """Hopf point, first Lyapunov coefficient l1 and criticality (super- or subcritical)."""
     from aeroharvest.analysis.bifurcation.hopf import hopf as find
 
-    result = find(
-        resolve_case(case, assignments, no_harvester),
-        parameter,
-        speed=speed,
-        range=None if search_range is None else low_high(search_range, "--range"),
-    )
+    resolved = resolve_case(case, assignments, no_harvester)
+    if speed is not None:
+        check_speed("--speed", speed)
+    bounds = None if search_range is None else low_high(search_range, "--range")
+    if bounds is not None:
+        _check_values(resolved, parameter, bounds, "--range", speed)
+    result = find(resolved, parameter, speed=speed, range=bounds)
     if as_json:
         echo_json(result.to_dict())
     else:
@@ -107,6 +145,16 @@ def branch(
     from aeroharvest.storage import write_dataset
 
     resolved = resolve_case(case, assignments, no_harvester)
+    at_values = comma_values(at)
+    bounds = None if hopf_range is None else low_high(hopf_range, "--hopf-range")
+    if speed is not None:
+        check_speed("--speed", speed)
+    if from_lco is not None:
+        check_speed("--from-lco", from_lco)
+    _check_values(resolved, parameter, [stop], "--to", speed)
+    _check_values(resolved, parameter, at_values, "--at", speed)
+    if bounds is not None:
+        _check_values(resolved, parameter, bounds, "--hopf-range", speed)
     start: str | LimitCycle = "hopf"
     if from_lco is not None:
         cycle = limit_cycle(resolved, speed=from_lco)
@@ -127,9 +175,9 @@ def branch(
             parameter,
             speed=speed,
             stop=stop,
-            at=comma_values(at),
+            at=at_values,
             max_points=max_points,
-            hopf_range=None if hopf_range is None else low_high(hopf_range, "--hopf-range"),
+            hopf_range=bounds,
             progress=progress,
         )
     if out is not None:
@@ -187,9 +235,11 @@ def boundary(case, assignments, no_harvester, second, points, folds, out, as_jso
     low, high = low_high(text, "--param")
     if points < 2:
         raise ParameterError(f"--points {points}: at least 2")
+    resolved = resolve_case(case, assignments, no_harvester)
+    _check_values(resolved, key.strip(), (low, high), "--param", None)
     with tqdm(total=points, desc="boundary", unit="point", disable=None, leave=False) as bar:
         result = hopf_boundary(
-            resolve_case(case, assignments, no_harvester),
+            resolved,
             key.strip(),
             np.linspace(low, high, points),
             folds=folds,

@@ -73,6 +73,7 @@ def simulate(
 ) -> None:
     """Simulate a time history at one speed (a summary on stdout; the history to --out)."""
     from aeroharvest.analysis.time.simulate import simulate as run_simulation
+    from aeroharvest.integrators.driver import MAX_TIME
     from aeroharvest.resources import (
         SHARE,
         available_memory,
@@ -89,7 +90,7 @@ def simulate(
 
     resolved = resolve_case(case, assignments, no_harvester)
     check_speed("speed", speed)
-    check_range("t_end", t_end, above=0.0)
+    check_range("t_end", t_end, above=0.0, at_most=MAX_TIME)
     if dt is not None:
         check_range("dt", dt, above=0.0)
     samples = time_history_samples(t_end, method=method, dt=dt, save_every=save_every)
@@ -272,6 +273,8 @@ def march(case, assignments, no_harvester, speeds, settle, window, dt, out, as_j
     from aeroharvest.sweeps import parse_range
 
     values = parse_range(speeds)
+    for value in values:
+        check_speed("--speeds", float(value))
     settings = MarchSettings(
         settle_time=settle, window=window, integrator=IntegratorSettings.from_options(dt=dt)
     )

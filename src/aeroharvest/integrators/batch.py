@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from aeroharvest.integrators import codegen
+from aeroharvest.integrators.driver import MAX_TIME
 from aeroharvest.integrators.kernels import STATUS_MESSAGES, SUCCESS
 from aeroharvest.integrators.settings import IntegratorSettings, given
 from aeroharvest.integrators.step_stability import check_fixed_step
@@ -198,7 +199,7 @@ def integrate_batch_adaptive(
         raise ParameterError(
             f"method = {settings.method!r} has no adaptive batch kernel; use 'tsit5' or 'dop853'"
         )
-    t_end = check_range("t_end", t_end, above=0.0)
+    t_end = check_range("t_end", t_end, above=0.0, at_most=MAX_TIME)
     check_range("block", block, at_least=1)
     stack, y0_values, m = _stack(fields, y0s)
     n = stack.template.size

@@ -184,9 +184,27 @@ def _arguments(field: VectorField) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     )
 
 
+#: The most steps a run can count: its loops count in 64-bit integers, and a float counts whole
+#: numbers exactly up to 2**53 (a run of that many steps would take years anyway).
+MAX_STEPS = 2**53
+#: The longest span of dimensionless time (``omega_h t``) a run may cover: 1e12 is some 1e11
+#: cycles of the plunge mode, far beyond any settling; a longer one is an input out of range.
+MAX_TIME = 1e12
+
+
 def steps_for(t_end: float, dt: float, t0: float = 0.0) -> int:
-    """The whole number of steps ``dt`` in ``t_end - t0``, or a ParameterError."""
-    n_steps = int(round((t_end - t0) / dt))
+    """The whole number of steps ``dt`` in ``t_end - t0``, or a ParameterError (also where they
+    are more than :data:`MAX_STEPS`: ``t_end = 1e308`` is an input out of range, not an
+    overflow)."""
+    quotient = (t_end - t0) / dt
+    if not quotient <= MAX_STEPS:  # inf and nan too
+        raise ParameterError(
+            f"t_end = {t_end!r} is {quotient:.3g} steps of dt = {dt!r} from t0 = {t0!r}: "
+            f"allowed is at most {MAX_STEPS:.4g} steps; shorten t_end or lengthen dt",
+            field="t_end",
+            value=t_end,
+        )
+    n_steps = int(round(quotient))
     if n_steps < 1 or abs(n_steps * dt - (t_end - t0)) > 1e-9 * max(1.0, abs(t_end)):
         raise ParameterError(
             f"dt = {dt!r} must divide t_end - t0 = {t_end - t0!r} into a whole number of steps"
@@ -234,7 +252,7 @@ def integrate(
     if settings is not None and options:
         raise ParameterError("give the integrator options as settings or as keywords, not both")
     settings = settings if settings is not None else IntegratorSettings.from_options(**options)
-    t_end = check_range("t_end", t_end, above=0.0)
+    t_end = check_range("t_end", t_end, above=0.0, at_most=MAX_TIME)
     y0 = np.ascontiguousarray(y0, dtype=float)
     if y0.shape != (field.size,):
         raise ParameterError(f"y0 has shape {y0.shape}: ({field.size},) is needed")

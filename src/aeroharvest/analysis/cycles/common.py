@@ -11,6 +11,7 @@ import numpy as np
 from aeroharvest import display
 from aeroharvest.analysis.cycles.shooting import ShootingSettings
 from aeroharvest.integrators import IntegratorSettings
+from aeroharvest.integrators.driver import MAX_TIME
 from aeroharvest.integrators.tableaus import TABLEAUS
 from aeroharvest.model import Case
 from aeroharvest.results import Outcome
@@ -110,7 +111,7 @@ class CycleSettings:
             )
         check_range("lco.shoot_from", self.shoot_from, above=0.0, below=1.0)
         check_range("lco.chunk", self.chunk, above=0.0)
-        check_range("lco.max_time", self.max_time, at_least=self.chunk)
+        check_range("lco.max_time", self.max_time, at_least=self.chunk, at_most=MAX_TIME)
         check_range("lco.decay_floor", self.decay_floor, above=0.0)
         check_range("lco.shooting_tol", self.shooting_tol, above=0.0)
         check_range("lco.steps_per_cycle", self.steps_per_cycle, at_least=16)

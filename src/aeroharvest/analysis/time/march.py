@@ -25,6 +25,7 @@ from aeroharvest.analysis.time.peaks import peaks_of, troughs_of
 from aeroharvest.analysis.time.simulate import TimeHistory, simulate
 from aeroharvest.analysis.time.starts import critical_perturbation, start_state
 from aeroharvest.integrators import IntegratorSettings
+from aeroharvest.integrators.driver import MAX_TIME
 from aeroharvest.model import AeroelasticSystem, Case
 from aeroharvest.model.case import check_case
 from aeroharvest.results import Outcome
@@ -69,7 +70,7 @@ class MarchSettings:
     displacement_bound: float = 1e3
 
     def __post_init__(self) -> None:
-        check_range("march.settle_time", self.settle_time, above=0.0)
+        check_range("march.settle_time", self.settle_time, above=0.0, at_most=MAX_TIME)
         check_range("march.window", self.window, above=0.0, below=self.settle_time)
         check_range("march.start_amplitude", self.start_amplitude, above=0.0)
         check_range("march.displacement_bound", self.displacement_bound, above=0.0)

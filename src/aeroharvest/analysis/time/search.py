@@ -30,7 +30,7 @@ from aeroharvest.analysis.linear.dispatch import linear_flutter
 from aeroharvest.analysis.time.peaks import peaks_of
 from aeroharvest.analysis.time.simulate import simulate
 from aeroharvest.integrators import IntegratorSettings
-from aeroharvest.integrators.driver import steps_for
+from aeroharvest.integrators.driver import MAX_TIME, steps_for
 from aeroharvest.model import Case
 from aeroharvest.model.case import check_case
 from aeroharvest.results import Outcome, scalar_dataset
@@ -85,7 +85,7 @@ class SearchSettings:
 
     def __post_init__(self) -> None:
         check_range("search.tolerance", self.tolerance, above=0.0)
-        check_range("search.t_end", self.t_end, above=0.0)
+        check_range("search.t_end", self.t_end, above=0.0, at_most=MAX_TIME)
         check_range("search.start_speed", self.start_speed, above=0.0)
         check_range("search.speed_step", self.speed_step, above=0.0)
         check_range("search.max_speed", self.max_speed, above=self.start_speed)
