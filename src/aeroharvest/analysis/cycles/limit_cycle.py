@@ -66,8 +66,20 @@ def _cycle_result(
     measures = closure.problem.measure(closure.x)
     size = measures.amplitude[settings.signal]
     if size < settings.decay_floor or size < 1e-3 * swing:
-        # Newton closed onto the equilibrium (an orbit of any period): the motion decays
+        # Newton closed onto the equilibrium (an orbit of any period)
         growth = base["growth_rate"]
+        if growth >= 0:  # an unstable equilibrium: the motion does not decay onto it
+            return LimitCycle(
+                **base,
+                status=CycleStatus.NOT_CONVERGED,
+                measured_rate=growth,
+                message=(
+                    f"shooting closed the orbit only onto the equilibrium (amplitude of "
+                    f"{settings.signal} {size:.2e}, the motion's {swing:.2e}), which is unstable "
+                    f"here (linearised growth rate {growth:.6g} >= 0): no cycle could be "
+                    "established; raise lco.max_time or lco.shoot_from, or set shooting = false"
+                ),
+            )
         return LimitCycle(
             **base,
             status=CycleStatus.DECAYING,
@@ -169,6 +181,16 @@ class _Settling:
     def peaks(self) -> tuple[np.ndarray, np.ndarray]:
         return np.concatenate(self.peak_t), np.concatenate(self.peak_v)
 
+    def decay_rate(self, times: np.ndarray, heights: np.ndarray) -> tuple[float, str]:
+        """The rate of the decay observed, negative, and how it was found: the fit of the last
+        ten peaks; where these tiny peaks do not fall (round-off, a beat of two modes), the fit of
+        every peak since the start; failing both, the linearised rate (negative here)."""
+        for peaks, how in ((10, "fitted"), (len(heights), "fitted (every peak)")):
+            rate = log_rate(times[-peaks:], heights[-peaks:])
+            if rate is not None and rate < 0:
+                return float(rate), how
+        return float(self.base["growth_rate"]), "linearised"
+
     def chunk(self) -> LimitCycle | None:
         """One chunk of the march: the result if it ends the search (a failed run, a decay, a
         closed orbit), else None."""
@@ -199,14 +221,14 @@ class _Settling:
         self.y = run.y[-1]
         swing = float(np.max(np.abs(run.y[:, index])))
         if swing < settings.decay_floor and self.base["growth_rate"] < 0:
-            rate = log_rate(times[-10:], heights[-10:])
+            rate, how = self.decay_rate(times, heights)
             return LimitCycle(
                 **self.base,
                 status=CycleStatus.DECAYING,
                 measured_rate=rate,
                 message=f"no limit cycle: the motion decays (amplitude of "
                 f"{settings.signal} below {settings.decay_floor:g} by t = "
-                f"{self.elapsed:.6g}, rate {rate if rate else self.base['growth_rate']:.6g})",
+                f"{self.elapsed:.6g}, {how} rate {rate:.6g})",
             )
         if len(heights) < settings.settle_cycles + 1:
             return None
