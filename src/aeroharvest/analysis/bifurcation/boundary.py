@@ -21,8 +21,8 @@ from scipy.optimize import brentq
 
 from aeroharvest import display
 from aeroharvest.analysis.bifurcation.families import check_parameter
-from aeroharvest.analysis.bifurcation.hopf import HopfPoint, hopf
-from aeroharvest.model import Case
+from aeroharvest.analysis.bifurcation.hopf import DEGENERATE, HopfPoint, bautin_coefficient, hopf
+from aeroharvest.model import AeroelasticSystem, Case
 from aeroharvest.model.case import check_case
 from aeroharvest.model.keys import with_values
 from aeroharvest.results import Outcome
@@ -39,6 +39,16 @@ class BoundaryPoint:
     hopf: HopfPoint
     fold: float | None = None
     fold_amplitude: float | None = None
+    second_lyapunov_coefficient: float | None = None
+    bautin_type: str | None = None
+
+    def bautin_dict(self) -> dict:
+        """Plain-data form of a Bautin point: :meth:`to_dict` with ``l2`` and its type."""
+        return {
+            **self.to_dict(),
+            "second_lyapunov_coefficient": self.second_lyapunov_coefficient,
+            "bautin_type": self.bautin_type,
+        }
 
     def to_dict(self) -> dict:
         """Plain-data form: ``value`` is the second parameter's, ``hopf_value`` and
@@ -123,7 +133,7 @@ class HopfBoundary(Outcome):
             "parameter": self.parameter,
             "first_parameter": self.first,
             "points": [p.to_dict() for p in self.points],
-            "bautin": [p.to_dict() for p in self.bautin],
+            "bautin": [p.bautin_dict() for p in self.bautin],
             "status": self.status,
             "message": self.message,
             "case": self.case.to_dict(),
@@ -166,7 +176,7 @@ class HopfBoundary(Outcome):
                 "status": str(self.status),
                 "parameter": self.parameter,
                 "first": self.first,
-                "bautin": json.dumps([p.to_dict() for p in self.bautin], default=float),
+                "bautin": json.dumps([p.bautin_dict() for p in self.bautin], default=float),
                 "message": self.message,
                 "case": json.dumps(self.case.to_dict()),
             },
@@ -277,13 +287,18 @@ def hopf_boundary(
         )
         if progress is not None:
             progress(k + 1, len(values))
-    bautin, unlocated = _bautin_points(points, point_at)
+    bautin, unlocated, linear = _bautin_points(points, point_at, at)
     count = sum(p.hopf.status == HopfStatus.FOUND for p in points)
     message = (
         f"Hopf points at {count} of {len(points)} values of {parameter}; "
         f"{len(bautin)} generalised Hopf (Bautin) point(s) where l1 changes sign"
     )
     status = BoundaryStatus.TRACED
+    if linear:
+        message += (
+            f"; l1 changes sign at {parameter} = {', '.join(linear)}, where the section is linear "
+            "(every nonlinear term vanishes): not a Bautin point"
+        )
     if count < len(points) or unlocated:
         status = BoundaryStatus.NOT_FOUND if count == 0 else BoundaryStatus.INCOMPLETE
         missing = [f"{p.value:g}" for p in points if p.hopf.status != HopfStatus.FOUND]
@@ -305,15 +320,43 @@ def hopf_boundary(
     )
 
 
+def _is_linear(case: Case) -> bool:
+    """Whether the section has no nonlinear term at all."""
+    return not AeroelasticSystem(case).terms
+
+
 def _bautin_points(
-    points: list[BoundaryPoint], point_at: Callable[[float], HopfPoint]
-) -> tuple[list[BoundaryPoint], list[str]]:
-    """The Bautin points located where ``l1`` changes sign between two neighbouring values, and
-    the brackets where a value between had no Hopf point (so none could be located)."""
-    bautin, unlocated = [], []
+    points: list[BoundaryPoint],
+    point_at: Callable[[float], HopfPoint],
+    case_at: Callable[[float], Case],
+) -> tuple[list[BoundaryPoint], list[str], list[str]]:
+    """The Bautin points: on a value where ``l1`` vanishes, and located by Brent's method where
+    it changes sign between two neighbouring values; each classified by ``l2``. Also the
+    brackets where a value between had no Hopf point (so none could be located), and the values
+    where ``l1`` changes sign only because the section is linear there (a pure cubic through 0:
+    no Bautin point)."""
+    bautin, unlocated, linear = [], [], []
+    for point in points:
+        if point.hopf.criticality == "degenerate":  # l1 vanishes on a value of the grid
+            if _is_linear(case_at(point.value)):
+                linear.append(f"{point.value:g}")
+            else:
+                bautin.append(_classified_bautin(point.value, point.hopf))
     for a, b in zip(points[:-1], points[1:], strict=True):
         la, lb = a.hopf.first_lyapunov_coefficient, b.hopf.first_lyapunov_coefficient
-        if la is None or lb is None or la * lb >= 0:
+        if (
+            la is None
+            or lb is None
+            or la * lb >= 0
+            or "degenerate"
+            in (
+                a.hopf.criticality,
+                b.hopf.criticality,
+            )
+        ):
+            continue
+        if a.value < 0.0 < b.value and _is_linear(case_at(0.0)):
+            linear.append("0")  # the coefficient passes through 0: l1 is odd in it
             continue
 
         def l1(value: float) -> float:
@@ -327,8 +370,21 @@ def _bautin_points(
         except _NoHopfPoint:
             unlocated.append(f"{a.value:g} and {b.value:g}")
             continue
-        bautin.append(BoundaryPoint(value=float(value), hopf=point_at(value)))
-    return bautin, unlocated
+        bautin.append(_classified_bautin(float(value), point_at(value)))
+    bautin.sort(key=lambda point: point.value)
+    return bautin, unlocated, linear
+
+
+def _classified_bautin(value: float, point: HopfPoint) -> BoundaryPoint:
+    """A Bautin point with its second Lyapunov coefficient and the type it gives."""
+    l2, size = bautin_coefficient(point)
+    if l2 is None:
+        kind = None
+    elif size == 0.0 or abs(l2) <= DEGENERATE * size:
+        kind = "degenerate"  # l2 vanishes too: a point of higher codimension
+    else:
+        kind = "subcritical-fold" if l2 < 0 else "supercritical-fold"
+    return BoundaryPoint(value=value, hopf=point, second_lyapunov_coefficient=l2, bautin_type=kind)
 
 
 class _NoHopfPoint(Exception):
