@@ -33,12 +33,14 @@ from scipy.optimize import brentq
 
 from aeroharvest import display
 from aeroharvest.analysis.bifurcation.families import ParameterAxis
+from aeroharvest.analysis.bifurcation.lyapunov import second_lyapunov_coefficient
 from aeroharvest.analysis.linear.common import FlutterSettings, LinearFlutter, flutter_point
 from aeroharvest.analysis.linear.dispatch import linear_flutter
 from aeroharvest.analysis.linear.eigenvalues import eigenvalues_of_stack, oscillatory_growth
 from aeroharvest.integrators import VectorField
-from aeroharvest.model import Case
+from aeroharvest.model import AeroelasticSystem, Case
 from aeroharvest.model.case import check_case
+from aeroharvest.model.keys import with_values
 from aeroharvest.results import Outcome, scalar_dataset
 from aeroharvest.status import FlutterStatus, HopfStatus
 from aeroharvest.validation import ParameterError, check_range
@@ -107,6 +109,22 @@ def first_lyapunov_coefficient(
     value = float(np.real(sum(parts))) / (2.0 * frequency)
     size = float(sum(abs(np.real(part)) for part in parts)) / (2.0 * frequency)
     return value, size
+
+
+def bautin_coefficient(point: HopfPoint) -> tuple[float | None, float]:
+    """``l2`` at a Hopf point found on a smooth section (:func:`second_lyapunov_coefficient`),
+    and the size of its contributions; ``(None, 0)`` where it is not defined."""
+    if point.status != HopfStatus.FOUND or point.q is None or point.p is None:
+        return None, 0.0
+    assert point.value is not None and point.frequency is not None and point.speed is not None
+    case = point.case
+    if point.parameter != "speed":  # "key (at speed S)": the case at the point's value
+        key = point.parameter.split(" (at speed")[0]
+        case = with_values(case, {key: point.value})
+    field_ = AeroelasticSystem(case).vector_field(point.speed)
+    if not field_.smooth:
+        return None, 0.0
+    return second_lyapunov_coefficient(field_, point.frequency, point.q, point.p)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -467,9 +485,11 @@ def _classified(axis: ParameterAxis, base: _Where, value: float, frequency: floa
     l1, size = first_lyapunov_coefficient(field_, frequency, q, p)
     if size == 0.0 or abs(l1) <= DEGENERATE * size:
         criticality, coefficient = "degenerate", None
+        # linear only where every nonlinear term vanishes; a quintic alone leaves l1 = 0 with
+        # no contribution at all, and that is a Bautin point
         why = (
             "the section is linear: no cycles branch off"
-            if size == 0.0
+            if not field_.terms
             else "l1 vanishes: a generalised Hopf (Bautin) point"
         )
         message = f"Hopf point found; degenerate ({why})"
