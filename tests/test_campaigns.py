@@ -788,16 +788,20 @@ def test_random_kills_of_a_sweep_lose_and_repeat_nothing(tmp_path):
     while len(kills) < 10:
         on_disk = stored_points(partial) if partial.exists() else []
         assert len(on_disk) == len(set(on_disk)), "a point stored twice"
+        earlier = set(partial.glob("batch-*.nc"))
         proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        wanted = len(on_disk) // 10 + rng.randint(1, 12)
+        # killed after 1 to 6 new batches of this run and up to 20 ms more: on a fast machine a
+        # batch of flutter points takes milliseconds, so a longer wait would finish the sweep
+        # before the tenth kill (a CI run of 2026-12-21 did, with a wait of up to 200 ms)
+        wanted = rng.randint(1, 6)
         deadline = time.monotonic() + 120
         while (
             proc.poll() is None
             and time.monotonic() < deadline
-            and len(list(partial.glob("batch-*.nc"))) < wanted
+            and len(set(partial.glob("batch-*.nc")) - earlier) < wanted
         ):
-            time.sleep(0.01)
-        time.sleep(rng.uniform(0.0, 0.2))
+            time.sleep(0.005)
+        time.sleep(rng.uniform(0.0, 0.02))
         if proc.poll() is not None:
             pytest.fail(f"the sweep ended before kill {len(kills) + 1}: {proc.communicate()[1]}")
         workers = psutil.Process(proc.pid).children(recursive=True)
@@ -841,7 +845,7 @@ def test_random_kills_of_a_sweep_lose_and_repeat_nothing(tmp_path):
 @pytest.mark.slow
 def test_a_dask_worker_killed_mid_sweep_changes_nothing(seed_qs, tmp_path):
     distributed = pytest.importorskip("distributed")
-    vary = {"harvester.kappa": np.linspace(1e-6, 1e-5, KILL_POINTS)}
+    vary = {"harvester.kappa": np.linspace(1e-6, 1e-5, 2000)}
     local = sweep(seed_qs, vary, "flutter", workers=1, progress=False)
     killed = []
     with (
