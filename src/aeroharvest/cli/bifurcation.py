@@ -14,6 +14,8 @@ from aeroharvest.cli.app import (
     parameter_options,
     resolve_case,
 )
+from aeroharvest.cli.costs import budget_option, check_work
+from aeroharvest.cli.estimates import boundary_work, branch_work, hopf_work
 from aeroharvest.cli.support import exit_with_status, status_text, user_errors
 from aeroharvest.validation import ParameterError
 
@@ -23,13 +25,16 @@ from aeroharvest.validation import ParameterError
 @parameter_options
 @click.option("--range", "search_range", default=None, metavar="LOW:HIGH", help="Search range.")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+@budget_option
 @user_errors
 def hopf(case, assignments, no_harvester, parameter, speed, search_range, as_json) -> None:
     """Hopf point, first Lyapunov coefficient l1 and criticality (super- or subcritical)."""
     from aeroharvest.analysis.bifurcation.hopf import hopf as find
 
+    resolved = resolve_case(case, assignments, no_harvester)
+    check_work(hopf_work())
     result = find(
-        resolve_case(case, assignments, no_harvester),
+        resolved,
         parameter,
         speed=speed,
         range=None if search_range is None else low_high(search_range, "--range"),
@@ -83,6 +88,7 @@ def hopf(case, assignments, no_harvester, parameter, speed, search_range, as_jso
     help="Write the branch to FILE.nc.",
 )
 @click.option("--json", "as_json", is_flag=True, help="Print the branch as JSON.")
+@budget_option
 @user_errors
 def branch(
     case,
@@ -107,6 +113,7 @@ def branch(
     from aeroharvest.storage import write_dataset
 
     resolved = resolve_case(case, assignments, no_harvester)
+    check_work(branch_work(resolved, max_points, from_lco))
     start: str | LimitCycle = "hopf"
     if from_lco is not None:
         cycle = limit_cycle(resolved, speed=from_lco)
@@ -170,6 +177,7 @@ def branch(
     "--out", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Write to FILE.nc."
 )
 @click.option("--json", "as_json", is_flag=True, help="Print the boundary as JSON.")
+@budget_option
 @user_errors
 def boundary(case, assignments, no_harvester, second, points, folds, out, as_json) -> None:
     """The Hopf (flutter) boundary against a second parameter, with l1 and Bautin points."""
@@ -187,9 +195,11 @@ def boundary(case, assignments, no_harvester, second, points, folds, out, as_jso
     low, high = low_high(text, "--param")
     if points < 2:
         raise ParameterError(f"--points {points}: at least 2")
+    resolved = resolve_case(case, assignments, no_harvester)
+    check_work(boundary_work(resolved, points, folds))
     with tqdm(total=points, desc="boundary", unit="point", disable=None, leave=False) as bar:
         result = hopf_boundary(
-            resolve_case(case, assignments, no_harvester),
+            resolved,
             key.strip(),
             np.linspace(low, high, points),
             folds=folds,

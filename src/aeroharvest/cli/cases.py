@@ -11,6 +11,8 @@ from aeroharvest.cli.app import (
     echo_json,
     resolve_case,
 )
+from aeroharvest.cli.costs import budget_option, check_work
+from aeroharvest.cli.estimates import reproduce_work
 from aeroharvest.cli.support import (
     check_out,
     force_option,
@@ -92,6 +94,7 @@ def plot(file, out, over, force) -> None:
 )
 @click.option("--quick", is_flag=True, help="Coarse grids (a smoke test of the whole pipeline).")
 @click.option("--workers", type=int, default=None, help="Processes (default: all cores).")
+@budget_option
 @user_errors
 def reproduce(out, quick, workers) -> None:
     """Reproduce the paper: figures 2-17, their data (NetCDF) and report.md / report.html."""
@@ -105,6 +108,7 @@ def reproduce(out, quick, workers) -> None:
         raise ParameterError(
             f"--workers = {workers!r} is out of range: a whole number from 1 to 256"
         )
+    check_work(reproduce_work(quick, workers))
     check_folder(out)
     started = time.perf_counter()
     report = run_reproduction(out, ReproduceSettings(quick=quick, workers=workers))

@@ -12,6 +12,9 @@ from aeroharvest.cli.app import (
     echo_json,
     resolve_case,
 )
+from aeroharvest.cli.costs import budget_option, check_work
+from aeroharvest.cli.estimates import lco_work
+from aeroharvest.cli.progress import settling_bar
 from aeroharvest.cli.support import (
     check_history_memory,
     check_out,
@@ -47,6 +50,7 @@ from aeroharvest.validation import ParameterError
 )
 @force_option
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+@budget_option
 @user_errors
 def lco(
     case, assignments, no_harvester, speed, method, dt, rtol, atol, max_time, out, force, as_json
@@ -75,8 +79,10 @@ def lco(
         len(resolved.state_labels),
         "raise --dt" if method == "rk4" else "use a looser --rtol",
     )
+    check_work(lco_work(resolved, speed, settings))
     check_out(out, "limit-cycle", force)
-    result = limit_cycle(resolved, speed=speed, settings=settings)
+    with settling_bar(max_time) as progress:
+        result = limit_cycle(resolved, speed=speed, settings=settings, progress=progress)
     if out is not None:
         with whole():
             write_dataset(result.to_xarray(), out)

@@ -11,6 +11,8 @@ from aeroharvest.cli.app import (
     echo_json,
     resolve_case,
 )
+from aeroharvest.cli.costs import budget_option, check_work
+from aeroharvest.cli.estimates import eigenvalues_work, flutter_work
 from aeroharvest.cli.support import (
     FLAGS,
     check_out,
@@ -35,6 +37,7 @@ from aeroharvest.validation import ParameterError
     help="Highest speed U/(omega_h b) scanned.",
 )
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+@budget_option
 @user_errors
 def flutter(case, assignments, no_harvester, max_speed, as_json) -> None:
     """Linear flutter (Hopf) speed and frequency from the eigenvalues of A(U).
@@ -45,10 +48,10 @@ def flutter(case, assignments, no_harvester, max_speed, as_json) -> None:
     from aeroharvest.analysis.linear.common import FlutterSettings
     from aeroharvest.analysis.linear.dispatch import linear_flutter
 
-    result = linear_flutter(
-        resolve_case(case, assignments, no_harvester),
-        FlutterSettings(max_speed=max_speed, compare_theodorsen=True),
-    )
+    resolved = resolve_case(case, assignments, no_harvester)
+    settings = FlutterSettings(max_speed=max_speed, compare_theodorsen=True)
+    check_work(flutter_work(settings))
+    result = linear_flutter(resolved, settings)
     if as_json:
         echo_json(result.to_dict())
         exit_with_status(result.status)
@@ -96,6 +99,7 @@ def flutter(case, assignments, no_harvester, max_speed, as_json) -> None:
 )
 @force_option
 @click.option("--json", "as_json", is_flag=True, help="Print growth rates and frequencies as JSON.")
+@budget_option
 @user_errors
 def eigenvalues(case, assignments, no_harvester, speeds, out, force, as_json) -> None:
     """Eigenvalues of A(U) against speed, mode by mode (root locus, V-g-f)."""
@@ -113,6 +117,7 @@ def eigenvalues(case, assignments, no_harvester, speeds, out, force, as_json) ->
         f"--speeds with {count:,} speeds",
         "use fewer speeds (the N of START:STOP:N)",
     )
+    check_work(eigenvalues_work(count))
     check_out(out, "eigenvalues", force)
     values = parse_range(speeds)
     for value in values:

@@ -10,6 +10,8 @@ from aeroharvest.cli.app import (
     case_options,
     resolve_case,
 )
+from aeroharvest.cli.costs import budget_option, check_work
+from aeroharvest.cli.estimates import sweep_work
 from aeroharvest.cli.support import (
     SettingOption,
     user_errors,
@@ -83,6 +85,7 @@ def _parse_settings(pairs) -> dict:
     metavar="tcp://HOST:PORT",
     help="Run on a Dask distributed scheduler (needs aeroharvest[dask]).",
 )
+@budget_option
 @user_errors
 def sweep_command(
     case,
@@ -136,6 +139,7 @@ def sweep_command(
         check_sweep_size(tuple(range_count(t) for t in texts.values()), quantity, resolved)
     vary = {key: parse_range(text, log=key in log_keys) for key, text in texts.items()}
     settings = _parse_settings(setting_pairs)
+    check_work(sweep_work(resolved, quantity, settings, texts, workers))
     client = None
     if scheduler is not None:
         try:

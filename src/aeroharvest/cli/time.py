@@ -13,6 +13,9 @@ from aeroharvest.cli.app import (
     echo_json,
     resolve_case,
 )
+from aeroharvest.cli.costs import budget_option, check_work
+from aeroharvest.cli.estimates import march_work, search_runs, search_work, simulate_work
+from aeroharvest.cli.progress import running
 from aeroharvest.cli.support import (
     FLAGS,
     MAX_SEARCH_RUNS,
@@ -55,6 +58,7 @@ from aeroharvest.validation import ParameterError
     help="Write the history to FILE.nc (NetCDF) or FILE.csv.",
 )
 @force_option
+@budget_option
 @user_errors
 def simulate(
     case,
@@ -105,16 +109,16 @@ def simulate(
             else "shorten --t-end, or use --method rk4 with --save-every N"
         ),
     )
-    check_out(out, "time-history", force)
-    result = run_simulation(
-        resolved,
-        speed=speed,
-        t_end=t_end,
-        integrator=IntegratorSettings.from_options(
-            method=method, dt=dt, rtol=rtol, atol=atol, fma=fma or None
-        ),
-        save_every=save_every,
+    integrator = IntegratorSettings.from_options(
+        method=method, dt=dt, rtol=rtol, atol=atol, fma=fma or None
     )
+    work = simulate_work(resolved, speed, t_end, integrator, save_every)
+    check_work(work)
+    check_out(out, "time-history", force)
+    with running("simulate", work):
+        result = run_simulation(
+            resolved, speed=speed, t_end=t_end, integrator=integrator, save_every=save_every
+        )
     click.echo(f"status: {status_text(result.status, result.message)}")
     click.echo(f"samples: {len(result.t)} to t = {result.t[-1]:.6g} ({result.method})")
     final = ", ".join(f"{k} = {v:.6g}" for k, v in zip(result.labels, result.y[-1], strict=True))
@@ -169,6 +173,7 @@ def simulate(
 @click.option("--method", type=click.Choice(METHODS), default="rk4", show_default=True)
 @click.option("--dt", type=float, default=None, help="RK4 step (default 0.02).")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+@budget_option
 @user_errors
 def search(
     case,
@@ -220,7 +225,10 @@ def search(
         len(resolved.state_labels),
         "shorten --t-end" + (" or raise --dt" if method == "rk4" else ""),
     )
-    with tqdm(desc="search", unit="run", disable=None, leave=False) as bar:
+    check_work(search_work(resolved, settings))
+    with tqdm(
+        total=search_runs(settings), desc="search", unit="run", disable=None, leave=False
+    ) as bar:
 
         def progress(evaluation):
             bar.set_postfix(speed=f"{evaluation.speed:.6f}")
@@ -260,6 +268,7 @@ def search(
     "--out", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Write to FILE.nc."
 )
 @click.option("--json", "as_json", is_flag=True, help="Print the sweep as JSON.")
+@budget_option
 @user_errors
 def march(case, assignments, no_harvester, speeds, settle, window, dt, out, as_json) -> None:
     """Hysteresis by brute force: march up in speed, each run from the last state, then down."""
@@ -271,13 +280,15 @@ def march(case, assignments, no_harvester, speeds, settle, window, dt, out, as_j
     from aeroharvest.storage import write_dataset
     from aeroharvest.sweeps import parse_range
 
-    values = parse_range(speeds)
     settings = MarchSettings(
         settle_time=settle, window=window, integrator=IntegratorSettings.from_options(dt=dt)
     )
+    resolved = resolve_case(case, assignments, no_harvester)
+    check_work(march_work(resolved, speeds, settings))  # before the speeds exist
+    values = parse_range(speeds)
     with tqdm(total=2 * len(values), desc="march", unit="run", disable=None, leave=False) as bar:
         result = run_march(
-            resolve_case(case, assignments, no_harvester),
+            resolved,
             values,
             settings,
             progress=lambda done, total: bar.update(),

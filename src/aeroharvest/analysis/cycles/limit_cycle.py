@@ -27,6 +27,8 @@ answer.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from aeroharvest.analysis.cycles.closing import (
@@ -149,9 +151,12 @@ class _Settling:
     """The settling march of ``lco``: its state (the time run, the peaks so far, the last
     change per cycle, the shooting attempts) and its steps (:meth:`chunk`, :meth:`close`)."""
 
-    def __init__(self, base: dict, index: int):
+    def __init__(
+        self, base: dict, index: int, progress: Callable[[float, float], None] | None = None
+    ):
         case, speed, settings = base["case"], base["speed"], base["settings"]
         self.base = base
+        self.progress = progress
         self.settings: CycleSettings = settings
         self.index = index
         self.runs = Runs(
@@ -256,6 +261,8 @@ class _Settling:
             found = self.chunk()
             if found is not None:
                 return found
+            if self.progress is not None:
+                self.progress(float(self.elapsed), settings.max_time)
         if self.failed is not None and self.last_change < settings.settle_rtol:
             return LimitCycle(
                 **self.base,
@@ -277,7 +284,13 @@ class _Settling:
         )
 
 
-def limit_cycle(case: Case, *, speed: float, settings: CycleSettings | None = None) -> LimitCycle:
+def limit_cycle(
+    case: Case,
+    *,
+    speed: float,
+    settings: CycleSettings | None = None,
+    progress: Callable[[float, float], None] | None = None,
+) -> LimitCycle:
     """Find the limit cycle of ``case`` at ``speed`` from its initial conditions.
 
     Parameters
@@ -288,6 +301,9 @@ def limit_cycle(case: Case, *, speed: float, settings: CycleSettings | None = No
         ``U/(omega_h b)``, >= 0.
     settings : CycleSettings, optional
         Integrator, settling criterion, shooting and measures (:class:`CycleSettings`).
+    progress : callable, optional
+        Called as ``progress(elapsed, max_time)`` after each chunk of the settling that does not
+        end it.
 
     Returns
     -------
@@ -331,4 +347,4 @@ def limit_cycle(case: Case, *, speed: float, settings: CycleSettings | None = No
     base = {"case": case, "speed": speed, "growth_rate": growth, "settings": settings}
     if case.is_linear and abs(growth) * period_guess > settings.settle_rtol:
         return _linear_answer(base, growth)
-    return _Settling(base, labels.index(settings.signal)).run()
+    return _Settling(base, labels.index(settings.signal), progress).run()

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
+import logging
 import os
 import sys
 import tempfile
@@ -35,6 +36,8 @@ from aeroharvest.integrators.tableaus import Tableau
 from aeroharvest.integrators.vector_field import VectorField
 
 GENERATOR_VERSION = 5  # 5: multi-state terms, variational/shooting/moments kernels
+
+log = logging.getLogger("aeroharvest.integrators")
 
 #: A compiled kernel (a Numba dispatcher).
 Kernel = Callable[..., Any]
@@ -173,8 +176,45 @@ def _load_source(stem: str, make_source: Callable[[bool], str], entry: str) -> K
         exec(compile(make_source(False), f"<{module_name}>", "exec"), module.__dict__)  # noqa: S102
     else:
         module = _import_file(module_name, folder / f"{name}.py", source)
-    _COMPILED[key] = getattr(module, entry)
-    return _COMPILED[key]
+    kernel = getattr(module, entry)
+    if folder is None:
+        log.info(
+            "compiling the %s kernel for this kind of case (no writable cache folder: every "
+            "process compiles it again)",
+            _kind_of(stem),
+        )
+    elif on_disk(kernel) is False:
+        log.info(
+            "compiling the %s kernel for this kind of case (once; later runs load it from the "
+            "cache)",
+            _kind_of(stem),
+        )
+    _COMPILED[key] = kernel
+    return kernel
+
+
+def _kind_of(stem: str) -> str:
+    """The kind and method a stem names, in words: ``adaptive (RKF45)``, ``derivatives``."""
+    kind, _, method = stem.split("_n", 1)[0].partition("_")
+    return f"{kind} ({method.upper()})" if method else kind
+
+
+def on_disk(kernel: Kernel) -> bool | None:
+    """Whether Numba's disk cache holds ``kernel`` compiled for this machine, so that its first
+    call loads it rather than compiles it; None where that cannot be told (no disk cache).
+
+    Numba's own test: its cache index (the ``.nbi`` file beside the source, valid for the source
+    file's stamp) has an entry for the function's bytecode on this machine's target (the
+    ``magic_tuple`` of CPU name and features), for some signature: a generated kernel is always
+    called with the same argument types.
+    """
+    try:
+        cache = kernel._cache  # type: ignore[attr-defined]  # a Dispatcher's FunctionCache
+        _, machine, code = cache._index_key(None, kernel.targetctx.codegen())  # type: ignore[attr-defined]
+        index = cache._cache_file._load_index()
+    except Exception:  # not a cached dispatcher (NUMBA_DISABLE_JIT, another Numba): cannot tell
+        return None
+    return any(key[1:] == (machine, code) for key in index)
 
 
 def _import_file(module_name: str, path: Path, source: str) -> types.ModuleType:
