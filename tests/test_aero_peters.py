@@ -415,8 +415,8 @@ def test_time_domain_commands_run_for_peters(tmp_path):
 def test_limit_cycle_and_search_for_peters():
     args = ("seed-unsteady", "--set", "aero.model=peters", "--set", "aero.states=4")
     hopf = json.loads(run("flutter", *args, "--json").output)["flutter_speed"]
-    cycle = json.loads(run("lco", *args, "--speed", f"{1.05 * hopf}", "--json").output)
+    cycle = json.loads(run("lco", *args, "--speed", f"{1.05 * hopf}", "--json").stdout)
     assert cycle["status"] == "limit-cycle" and abs(cycle["energy_residual"]) < 1e-6
     found = run("search", *args, "--t-end", "300", "--start", f"{0.9 * hopf}", "--json")
     assert found.exit_code == 0, found.output
-    assert json.loads(found.output)["hopf_speed"] == pytest.approx(hopf, rel=1e-12)
+    assert json.loads(found.stdout)["hopf_speed"] == pytest.approx(hopf, rel=1e-12)

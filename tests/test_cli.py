@@ -84,19 +84,19 @@ def test_installed_command_reports_errors_on_stderr():
 
 
 def test_lco_json_keys():
-    data = json.loads(run("lco", "seed-quasi-steady", "--speed", "2.1", "--json").output)
+    data = json.loads(run("lco", "seed-quasi-steady", "--speed", "2.1", "--json").stdout)
     assert data["status"] == "limit-cycle"
     assert set(data["amplitude"]) == {"h", "alpha", "h_dot", "alpha_dot", "v"}
     assert set(data["power"]) == {"P_h", "P_alpha", "P_e"}
     assert abs(data["energy_residual"]) < 1e-7 and data["period"] > 0
     bare = json.loads(
-        run("lco", "seed-quasi-steady", "--speed", "2.1", "--no-harvester", "--json").output
+        run("lco", "seed-quasi-steady", "--speed", "2.1", "--no-harvester", "--json").stdout
     )
     assert "P_e" not in bare["power"]
     decaying = json.loads(
         run(
             "lco", "seed-quasi-steady", "--speed", "1.5", "--set", "structure.delta=0", "--json"
-        ).output
+        ).stdout
     )
     assert decaying["status"] == "decaying" and decaying["period"] is None
 
@@ -104,7 +104,7 @@ def test_lco_json_keys():
 def test_search_json_keys():
     result = run("search", "seed-quasi-steady", "--tol", "1e-3", "--t-end", "500", "--json")
     assert result.exit_code == 0, result.output
-    data = json.loads(result.output)
+    data = json.loads(result.stdout)  # (a kernel compiled on first use says so on stderr)
     assert data["nonlinear_flutter_speed"] > data["hopf_speed"] > 0
     assert data["settings"]["t_end"] == 500 and data["settings"]["signal"] == "h"
 

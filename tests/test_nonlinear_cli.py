@@ -69,7 +69,7 @@ def test_time_history_limit_cycle_and_sweep(case_file, tmp_path):
     # a freeplay cycle below the linear flutter speed, with its powers
     result = run("lco", case_file, "--speed", 0.9 * hopf, "--json")
     assert result.exit_code == 0, result.output
-    cycle = json.loads(result.output)
+    cycle = json.loads(result.stdout)  # (a kernel compiled on first use says so on stderr)
     assert cycle["status"] == "limit-cycle", cycle["message"]
     assert cycle["power"]["P_e"] > 0 and abs(cycle["energy_residual"]) < 1e-7
     assert "non-smooth" in cycle["message"]
