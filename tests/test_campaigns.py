@@ -667,7 +667,9 @@ def run_command(folder: Path, args: list[str]) -> None:
     check_outcome(result, folder, before)
     if "--force" not in args:  # whatever the outcome, only a command's new outputs are written
         now = snapshot(folder)
-        touched = sorted(k for k in before if k in now and now[k] != before[k] and (folder / k).is_file())
+        touched = sorted(
+            k for k in before if k in now and now[k] != before[k] and (folder / k).is_file()
+        )
         assert not touched, f"{args[0]} overwrote {touched} without --force"
     note_event(f"{args[0]} exit {result.exit_code}")
     assert time.monotonic() - started < HANG

@@ -14,6 +14,8 @@ from aeroharvest.cli.app import (
     parameter_options,
     resolve_case,
 )
+from aeroharvest.cli.costs import budget_option, check_work
+from aeroharvest.cli.estimates import boundary_work, branch_work, hopf_work
 from aeroharvest.cli.support import check_speed, exit_with_status, status_text, user_errors
 from aeroharvest.validation import ParameterError, check_range
 
@@ -60,6 +62,7 @@ def _check_values(case, key: str, values, flag: str, speed: float | None) -> Non
 @parameter_options
 @click.option("--range", "search_range", default=None, metavar="LOW:HIGH", help="Search range.")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+@budget_option
 @user_errors
 def hopf(case, assignments, no_harvester, parameter, speed, search_range, as_json) -> None:
     """Hopf point, first Lyapunov coefficient l1 and criticality (super- or subcritical)."""
@@ -71,6 +74,7 @@ def hopf(case, assignments, no_harvester, parameter, speed, search_range, as_jso
     bounds = None if search_range is None else low_high(search_range, "--range")
     if bounds is not None:
         _check_values(resolved, parameter, bounds, "--range", speed)
+    check_work(hopf_work())
     result = find(resolved, parameter, speed=speed, range=bounds)
     if as_json:
         echo_json(result.to_dict())
@@ -121,6 +125,7 @@ def hopf(case, assignments, no_harvester, parameter, speed, search_range, as_jso
     help="Write the branch to FILE.nc.",
 )
 @click.option("--json", "as_json", is_flag=True, help="Print the branch as JSON.")
+@budget_option
 @user_errors
 def branch(
     case,
@@ -155,6 +160,7 @@ def branch(
     _check_values(resolved, parameter, at_values, "--at", speed)
     if bounds is not None:
         _check_values(resolved, parameter, bounds, "--hopf-range", speed)
+    check_work(branch_work(resolved, max_points, from_lco))
     start: str | LimitCycle = "hopf"
     if from_lco is not None:
         cycle = limit_cycle(resolved, speed=from_lco)
@@ -218,6 +224,7 @@ def branch(
     "--out", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Write to FILE.nc."
 )
 @click.option("--json", "as_json", is_flag=True, help="Print the boundary as JSON.")
+@budget_option
 @user_errors
 def boundary(case, assignments, no_harvester, second, points, folds, out, as_json) -> None:
     """The Hopf (flutter) boundary against a second parameter, with l1 and Bautin points."""
@@ -237,6 +244,7 @@ def boundary(case, assignments, no_harvester, second, points, folds, out, as_jso
         raise ParameterError(f"--points {points}: at least 2")
     resolved = resolve_case(case, assignments, no_harvester)
     _check_values(resolved, key.strip(), (low, high), "--param", None)
+    check_work(boundary_work(resolved, points, folds))
     with tqdm(total=points, desc="boundary", unit="point", disable=None, leave=False) as bar:
         result = hopf_boundary(
             resolved,
