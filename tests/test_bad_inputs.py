@@ -256,8 +256,11 @@ def test_outputs_that_cannot_be_written_are_refused_before_computing(tmp_path):
     assert_one_line_error(
         run("lco", "seed-quasi-steady", "--speed", "2.1", "--out", "/proc/l.nc"), "cannot write"
     )
-    # a missing folder is fine: it is created
-    assert simulate_to(tmp_path / "new" / "folder" / "run.nc").exit_code == 0
+    # a missing folder is refused, not made behind the user's back (issue 18)
+    assert_one_line_error(
+        simulate_to(tmp_path / "new" / "folder" / "run.nc"), "does not exist: create it first"
+    )
+    assert not (tmp_path / "new").exists()
 
 
 def test_written_files_have_the_users_permissions(tmp_path):

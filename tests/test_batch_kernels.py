@@ -118,8 +118,51 @@ def test_the_lane_loop_is_vectorised():
         for a in (stack.matrices, stack.vectors, stack.parameters)
     ]
     y0s = np.ascontiguousarray(np.stack([y0, y0], axis=1))
-    module.advance(*lanes, y0s, 0.02, 10, 5, np.full(5, np.inf), 64, -1)
+    # steps 1 to 10 of 10: the state carried (starting at y0), then the outputs
+    carried = [y0s.copy()] + [np.zeros_like(y0s) for _ in range(3)]
+    outputs = [np.empty_like(y0s) for _ in range(3)]
+    outputs += [np.zeros(2, dtype=np.int64), np.full(2, 10), np.zeros(2, dtype=np.int64)]
+    outputs += [np.full((2, 2), np.nan), np.full((2, 2), np.nan)]
+    module.advance(*lanes, 0.02, 10, 5, np.full(5, np.inf), 64, -1, 1, 10, *carried, *outputs)
     group = module._group
     assembly = group.inspect_asm(group.signatures[0])
     assert len(re.findall(r"vmulpd|mulpd", assembly)) >= 50
     assert "vfmadd" not in assembly  # strict order: no fused multiply-add (see test_fma.py)
+
+
+@pytest.mark.parametrize("fma", [False, True])
+@pytest.mark.parametrize("name", ["seed", "pitch-cubic", "freeplay"])
+def test_a_run_made_in_many_calls_is_the_run_of_one_call(name, fma, monkeypatch):
+    # A long batch is made in calls of a fraction of a second each, so that a signal is handled
+    # between two calls (issue 18): the state, slope and window sums carried from one call to the
+    # next give the bits of one call of all steps, lanes stopped on the way and peaks included.
+    # Calls of 1 to 13 steps: the window (400 steps) and the stops fall inside calls and on edges.
+    import aeroharvest.integrators.batch as batch_module
+
+    case, speeds = _cases()[name]
+    fields, y0 = _fields(case, speeds)
+    options = dict(dt=0.02, n_steps=1500, window=400, block=32, signal=1, fma=fma)
+    # a bound on h that about half the lanes pass on the way
+    bound = np.full(len(y0), np.inf)
+    bound[0] = np.median(integrate_batch(fields, y0, **options).max_abs[:, 0])
+    options["bound"] = bound
+    monkeypatch.setattr(batch_module, "CALL_WORK", 10**12)  # one call
+    whole = integrate_batch(fields, y0, **options)
+    assert (whole.status == OUT_OF_BOUNDS).any() and (whole.status == SUCCESS).any()
+    sizes = iter(np.random.default_rng(18).integers(1, 14, size=1500).tolist())
+    calls = []
+    monkeypatch.setattr(batch_module, "first_call_steps", lambda m, n: 7)
+    monkeypatch.setattr(batch_module, "next_call_steps", lambda steps, seconds: next(sizes))
+    real = batch_module.python_handlers_deferred
+
+    def counted():
+        calls.append(1)
+        return real()
+
+    monkeypatch.setattr(batch_module, "python_handlers_deferred", counted)
+    pieces = integrate_batch(fields, y0, **options)
+    assert len(calls) > 200
+    for field in dataclasses.fields(whole):
+        np.testing.assert_array_equal(
+            getattr(pieces, field.name), getattr(whole, field.name), err_msg=field.name
+        )

@@ -113,16 +113,20 @@ def test_the_contracted_batch_kernel_is_compiled_to_packed_fma_instructions(pape
     module = types.ModuleType("batch_asm_fma")
     exec(compile(source, module.__name__, "exec"), module.__dict__)  # noqa: S102
     n = len(y0)
-    lanes = [
+    *lanes, start = [
         np.ascontiguousarray(np.moveaxis(a[None], 0, -1))
         for a in (field.matrix, field.vectors(), field.parameters(), y0)
     ]
     bound = np.full(n, np.inf)
+    carried = [start] + [np.zeros((n, 1)) for _ in range(3)]  # state, slope and window sums
     outputs = [np.zeros((n, 1)) for _ in range(3)]
     tallies = [np.zeros(1, dtype=np.int64), np.full(1, 4, dtype=np.int64)]
     peaks = [np.zeros(1, dtype=np.int64), np.full((2, 1), np.nan), np.full((2, 1), np.nan)]
-    # one block on this thread: the serial part of the kernel, where the steps are
-    module._block(*lanes, 0.02, 4, 1, bound, bound, -1, 0, 1, *outputs, *tallies, *peaks)
+    # one block on this thread (steps 1 to 4 of 4): the serial part of the kernel, where the
+    # steps are
+    module._block(
+        *lanes, 0.02, 4, 1, bound, bound, -1, 1, 4, 0, 1, *carried, *outputs, *tallies, *peaks
+    )
     assembly = "".join(module._block.inspect_asm().values())
     assert len(re.findall(r"vfn?m(add|sub)\d+pd", assembly)) > 50  # packed: on the lanes
 

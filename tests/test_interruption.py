@@ -321,3 +321,31 @@ def test_a_single_run_stops_at_once_and_leaves_no_partial_file(tmp_path, signal_
     assert proc.returncode == -signal_number, stderr  # the shell shows 128 + signal
     assert "Traceback" not in stderr and "Fatal Python error" not in stderr
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    "signal_number", [signal.SIGINT, pytest.param(signal.SIGTERM, marks=pytest.mark.slow)]
+)
+def test_a_signal_stops_a_long_in_process_batch_at_once_and_cleanly(tmp_path, signal_number):
+    # issue 18: a signal during a long response batch (its kernel runs in this process on every
+    # core) waited for the batch to end, then the process crashed (segmentation fault, exit 139)
+    # and left its lock: the handler's exception was raised as Numba boxed the kernel's results
+    store = tmp_path / "r.nc"
+    args = [sys.executable, "-X", "faulthandler", "-m", "aeroharvest", "sweep",
+            "seed-quasi-steady", "--quantity", "response", "--vary", "harvester.kappa=2e-6:8e-6:4",
+            "--vary", "speed=1.8:2.2:4", "--setting", "t_end=600000", "--batch-size", "2",
+            "--out", str(store)]  # fmt: skip
+    proc = start_and_wait(args, store, 1, timeout=120)  # each batch: several seconds
+    assert proc.poll() is None and len(batches(store)) == 1, "the sweep ended before the test"
+    time.sleep(1.0)  # inside the second batch
+    sent = time.monotonic()
+    proc.send_signal(signal_number)
+    _, stderr = proc.communicate(timeout=60)
+    latency = time.monotonic() - sent
+    assert proc.returncode == 128 + signal_number, stderr
+    assert "Fatal Python error" not in stderr and "Traceback" not in stderr
+    assert latency < 3.0, f"stopped {latency:.2f} s after the signal"
+    name = signal.Signals(signal_number).name
+    assert f"sweep stopped by {name}: 2 of 16 points were computed" in stderr
+    assert len(batches(store)) == 1  # the finished batch is kept
+    assert not store.with_name("r.nc.lock").exists() and not store.exists()

@@ -46,6 +46,8 @@ EVERY_STATUS = {
     "traced": 0,
     "incomplete": 3,
     "swept": 0,
+    # a branch, march, boundary or search stopped by a signal (issue 18)
+    "interrupted": 4,
 }
 
 #: Every result class, with the enumeration its status belongs to.

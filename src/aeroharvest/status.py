@@ -15,8 +15,10 @@ asked" from "no answer could be established"::
                         the numerics failed); the message says what to change
 
 A new status is one member of its family's enumeration; a status string that no enumeration
-knows counts as ``NOT_ESTABLISHED`` (never as an answer). Interrupted sweeps exit with
-``128 + signal`` (130 for Ctrl-C, 143 for SIGTERM), the shell's convention.
+knows counts as ``NOT_ESTABLISHED`` (never as an answer). Interrupted sweeps, and the branches,
+marches, boundaries and searches stopped by a signal (status ``"interrupted"``, with what they
+computed until then), exit with ``128 + signal`` (130 for Ctrl-C, 143 for SIGTERM), the shell's
+convention.
 """
 
 from __future__ import annotations
@@ -41,6 +43,10 @@ CLASSES = MappingProxyType(
         INTERNAL_ERROR: "an unexpected error inside aeroharvest (please report it)",
     }
 )
+
+
+#: What an interrupted analysis's result is (the same for every family that can be interrupted).
+_STOPPED = "stopped by a signal (Ctrl-C, SIGTERM) before its end: what was computed until then"
 
 
 class Status(StrEnum):
@@ -181,6 +187,12 @@ class SearchStatus(Status):
         NOT_ESTABLISHED,
         "no run of the search gave the criterion (every one failed: see the message)",
     )
+    INTERRUPTED = (
+        "interrupted",
+        NOT_ESTABLISHED,
+        _STOPPED,
+        "run it again",
+    )
 
 
 class HopfStatus(Status):
@@ -235,6 +247,12 @@ class BranchStatus(Status):
         "the first cycle of the branch did not converge",
         "lower continuation.start_offset, or start from a cycle found by lco",
     )
+    INTERRUPTED = (
+        "interrupted",
+        NOT_ESTABLISHED,
+        _STOPPED,
+        "run it again",
+    )
 
 
 class BoundaryStatus(Status):
@@ -253,6 +271,12 @@ class BoundaryStatus(Status):
         "there is no Hopf point at any value of the second parameter",
         "widen the range of the first parameter",
     )
+    INTERRUPTED = (
+        "interrupted",
+        NOT_ESTABLISHED,
+        _STOPPED,
+        "run it again",
+    )
 
 
 class MarchStatus(Status):
@@ -268,6 +292,12 @@ class MarchStatus(Status):
         NOT_ESTABLISHED,
         "a run of the march failed numerically (see its status)",
         "lower the step (march dt) or the highest speed",
+    )
+    INTERRUPTED = (
+        "interrupted",
+        NOT_ESTABLISHED,
+        _STOPPED,
+        "run it again",
     )
 
 
@@ -388,5 +418,8 @@ def describe(width: int = 96) -> str:
                 subsequent_indent="     ",
                 break_on_hyphens=False,
             )
-    lines.append("130, 143  a sweep stopped by Ctrl-C, SIGTERM (finished points kept: rerun)")
+    lines += [
+        "130, 143  stopped by Ctrl-C or SIGTERM: a sweep keeps its finished points (rerun it);",
+        "          a branch, march, boundary or search prints and writes what it computed",
+    ]
     return "\n".join(lines)

@@ -173,7 +173,8 @@ def check_output(
     identity: str | None = None,
     option: str = "--out",
 ) -> Path:
-    """Refuse an output before any work: not writable, not a regular file, or unrelated.
+    """Refuse an output before any work: not writable, not a regular file, unrelated, or in a
+    folder that does not exist.
 
     ``kind`` is what will be written (``"sweep"``, ``"time-history"``, ``"limit-cycle"``,
     ``"eigenvalues"``, ``"figure"``). An existing file of the same kind (for a sweep: of the same
@@ -206,9 +207,13 @@ def check_output(
                     f"{where} exists and is {reason}: choose another path, or add --force to "
                     f"overwrite it"
                 )
-    folder = _nearest_existing(path)
+    folder = path.parent
     if not folder.is_dir():
-        raise ParameterError(f"{where}: {str(folder)!r} is not a directory")
+        # no folder tree is made behind the user's back (a typo in a path would be one)
+        missing = "is not a directory" if folder.exists() else "does not exist"
+        raise ParameterError(
+            f"{where}: the folder {str(folder)!r} {missing}: create it first, or choose another path"
+        )
     _check_writable(folder, where)
     return path
 

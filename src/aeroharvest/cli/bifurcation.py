@@ -14,7 +14,15 @@ from aeroharvest.cli.app import (
     parameter_options,
     resolve_case,
 )
-from aeroharvest.cli.support import exit_with_status, status_text, user_errors
+from aeroharvest.cli.support import (
+    check_out,
+    exit_with_status,
+    force_option,
+    netcdf_out,
+    status_text,
+    user_errors,
+    whole,
+)
 from aeroharvest.validation import ParameterError
 
 
@@ -80,8 +88,9 @@ def hopf(case, assignments, no_harvester, parameter, speed, search_range, as_jso
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
     default=None,
-    help="Write the branch to FILE.nc.",
+    help="Write the branch to FILE.nc (.nc is added to a FILE without a suffix).",
 )
+@force_option
 @click.option("--json", "as_json", is_flag=True, help="Print the branch as JSON.")
 @user_errors
 def branch(
@@ -96,9 +105,14 @@ def branch(
     from_lco,
     hopf_range,
     out,
+    force,
     as_json,
 ) -> None:
-    """Continue a branch of limit cycles: amplitudes, powers, stability, folds, tori."""
+    """Continue a branch of limit cycles: amplitudes, powers, stability, folds, tori.
+
+    Ctrl-C (or SIGTERM) stops it at its next point: the branch found until then is printed and
+    written, with the status "interrupted" (exit code 130, 143).
+    """
     from tqdm import tqdm
 
     from aeroharvest.analysis.bifurcation.case_branch import continue_cycles
@@ -107,6 +121,8 @@ def branch(
     from aeroharvest.storage import write_dataset
 
     resolved = resolve_case(case, assignments, no_harvester)
+    out = netcdf_out(out)
+    check_out(out, "branch", force)
     start: str | LimitCycle = "hopf"
     if from_lco is not None:
         cycle = limit_cycle(resolved, speed=from_lco)
@@ -133,7 +149,8 @@ def branch(
             progress=progress,
         )
     if out is not None:
-        write_dataset(result.to_xarray(), out)
+        with whole():
+            write_dataset(result.to_xarray(), out)
         click.echo(f"wrote {out}", err=as_json)
     if as_json:
         echo_json(result.to_dict())
@@ -167,12 +184,20 @@ def branch(
     "--folds", is_flag=True, help="Also the fold of cycles where the Hopf point is subcritical."
 )
 @click.option(
-    "--out", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Write to FILE.nc."
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Write to FILE.nc (.nc is added to a FILE without a suffix).",
 )
+@force_option
 @click.option("--json", "as_json", is_flag=True, help="Print the boundary as JSON.")
 @user_errors
-def boundary(case, assignments, no_harvester, second, points, folds, out, as_json) -> None:
-    """The Hopf (flutter) boundary against a second parameter, with l1 and Bautin points."""
+def boundary(case, assignments, no_harvester, second, points, folds, out, force, as_json) -> None:
+    """The Hopf (flutter) boundary against a second parameter, with l1 and Bautin points.
+
+    Ctrl-C (or SIGTERM) stops it at its next value: the values done until then are printed and
+    written, with the status "interrupted" (exit code 130, 143).
+    """
     import numpy as np
     from tqdm import tqdm
 
@@ -187,6 +212,8 @@ def boundary(case, assignments, no_harvester, second, points, folds, out, as_jso
     low, high = low_high(text, "--param")
     if points < 2:
         raise ParameterError(f"--points {points}: at least 2")
+    out = netcdf_out(out)
+    check_out(out, "boundary", force)
     with tqdm(total=points, desc="boundary", unit="point", disable=None, leave=False) as bar:
         result = hopf_boundary(
             resolve_case(case, assignments, no_harvester),
@@ -196,7 +223,8 @@ def boundary(case, assignments, no_harvester, second, points, folds, out, as_jso
             progress=lambda done, total: bar.update(),
         )
     if out is not None:
-        write_dataset(result.to_xarray(), out)
+        with whole():
+            write_dataset(result.to_xarray(), out)
         click.echo(f"wrote {out}", err=as_json)
     if as_json:
         echo_json(result.to_dict())

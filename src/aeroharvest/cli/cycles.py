@@ -18,11 +18,11 @@ from aeroharvest.cli.support import (
     check_speed,
     exit_with_status,
     force_option,
+    netcdf_out,
     status_text,
     user_errors,
     whole,
 )
-from aeroharvest.validation import ParameterError
 
 
 @click.command()
@@ -43,7 +43,7 @@ from aeroharvest.validation import ParameterError
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
     default=None,
-    help="Write the closed cycle to FILE.nc.",
+    help="Write the closed cycle to FILE.nc (.nc is added to a FILE without a suffix).",
 )
 @force_option
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
@@ -57,8 +57,7 @@ def lco(
     from aeroharvest.integrators import IntegratorSettings
     from aeroharvest.storage import write_dataset
 
-    if out is not None and out.suffix != ".nc":
-        raise ParameterError(f"--out {str(out)!r}: the file must end in .nc")
+    out = netcdf_out(out)
     integrator = IntegratorSettings.from_options(
         CycleSettings().integrator, method=method, dt=dt, rtol=rtol, atol=atol
     )

@@ -18,11 +18,11 @@ from aeroharvest.cli.support import (
     exit_with_status,
     force_option,
     name_flags,
+    netcdf_out,
     status_text,
     user_errors,
     whole,
 )
-from aeroharvest.validation import ParameterError
 
 
 @click.command()
@@ -92,7 +92,8 @@ def flutter(case, assignments, no_harvester, max_speed, as_json) -> None:
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
     default=None,
-    help="Write the modes to FILE.nc (draw with `aeroharvest plot`).",
+    help="Write the modes to FILE.nc (draw with `aeroharvest plot`; .nc is added to a FILE "
+    "without a suffix).",
 )
 @force_option
 @click.option("--json", "as_json", is_flag=True, help="Print growth rates and frequencies as JSON.")
@@ -104,8 +105,7 @@ def eigenvalues(case, assignments, no_harvester, speeds, out, force, as_json) ->
     from aeroharvest.storage import write_dataset
     from aeroharvest.sweeps import parse_range, range_count
 
-    if out is not None and out.suffix != ".nc":
-        raise ParameterError(f"--out {str(out)!r}: the file must end in .nc")
+    out = netcdf_out(out)
     resolved = resolve_case(case, assignments, no_harvester)
     count = range_count(speeds)  # before the speeds exist
     check_memory(

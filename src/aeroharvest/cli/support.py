@@ -104,7 +104,7 @@ def user_errors(command):
         from aeroharvest.processes import Interrupted
 
         flags = COMMON_FLAGS | FLAGS.get(command.__name__, {})
-        stop = stop_at_once() if command.__name__ in SINGLE_RUNS else contextlib.nullcontext()
+        stop = signals_for(command.__name__)
         try:
             with warnings.catch_warnings(), stop:
                 # a floating-point overflow or invalid operation means the numbers are not an
@@ -183,15 +183,26 @@ SINGLE_RUNS = (
     "eigenvalues",
     "simulate",
     "lco",
-    "search",
     "show",
     "presets",
     "plot",
     "hopf",
-    "branch",
-    "boundary",
-    "march",
 )
+#: Commands whose analysis makes many steps (points, runs, values) and keeps them: SIGINT and
+#: SIGTERM end them at once until the first is made, then at the next step; what was made is
+#: printed and written, with the status "interrupted" and the exit code 128 + signal.
+AT_SAFE_POINTS = ("search", "branch", "boundary", "march")
+
+
+def signals_for(command: str):
+    """What SIGINT and SIGTERM do in ``command`` (a sweep handles them itself)."""
+    if command in SINGLE_RUNS:
+        return stop_at_once()
+    if command in AT_SAFE_POINTS:
+        from aeroharvest.processes import stop_at_safe_points
+
+        return stop_at_safe_points((signal.SIGINT, signal.SIGTERM), at_once=signal.SIG_DFL)
+    return contextlib.nullcontext()
 
 
 @contextlib.contextmanager
@@ -229,7 +240,20 @@ def check_history_memory(what: str, t_end: float, method: str, dt, states: int, 
 
 
 def exit_with_status(status: str) -> None:
-    """Exit with the code of ``status``'s class (nothing to do for an answer found)."""
+    """Exit with the code of ``status``'s class (nothing to do for an answer found); an analysis
+    a signal stopped (``"interrupted"``) with ``128 + signal``, as a stopped sweep."""
+    if status == "interrupted":
+        from aeroharvest.processes import current_safe_points
+        from aeroharvest.status import interrupted_exit_code
+
+        stop = current_safe_points()
+        number = signal.SIGINT if stop is None or stop.signal_number is None else stop.signal_number
+        click.echo(
+            f"stopped by {signal.Signals(number).name}: the result is what was computed until "
+            "then (status interrupted)",
+            err=True,
+        )
+        sys.exit(interrupted_exit_code(number))
     code = exit_code(status)
     if code:
         sys.exit(code)
@@ -279,11 +303,30 @@ class Commands(click.Group):
 
 
 def check_out(out: Path | None, kind: str, force: bool) -> None:
-    """Refuse an --out that cannot be written, or an unrelated file without --force, up front."""
+    """Refuse an --out that cannot be written, or an unrelated file without --force, up front;
+    for a NetCDF file, load xarray now (a second or two), so that a stopped analysis writes at
+    once."""
     if out is not None:
         from aeroharvest.storage import check_output
 
         check_output(out, kind=kind, force=force)
+        if out.suffix == ".nc":
+            import xarray  # noqa: F401
+
+
+def netcdf_out(out: Path | None, *also: str) -> Path | None:
+    """``--out`` as written: FILE.nc for a FILE without a suffix; a suffix other than ``.nc``
+    (and ``also``) is refused."""
+    if out is None:
+        return None
+    if not out.suffix:
+        return out.with_name(out.name + ".nc")
+    if out.suffix not in (".nc", *also):
+        allowed = " or ".join([".nc", *also])
+        raise ParameterError(
+            f"--out {str(out)!r}: the file must end in {allowed} (without a suffix, .nc is added)"
+        )
+    return out
 
 
 def force_option(command):

@@ -12,6 +12,7 @@ from aeroharvest.cli.app import (
 )
 from aeroharvest.cli.support import (
     SettingOption,
+    netcdf_out,
     user_errors,
 )
 from aeroharvest.validation import ParameterError
@@ -66,8 +67,8 @@ def _parse_settings(pairs) -> dict:
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
     required=True,
-    help="NetCDF file; an interrupted sweep rerun with the same arguments resumes. Locked "
-    "(FILE.lock) while the sweep runs.",
+    help="NetCDF file (.nc is added to a FILE without a suffix); an interrupted sweep rerun with "
+    "the same arguments resumes. Locked (FILE.lock) while the sweep runs.",
 )
 @click.option(
     "--force",
@@ -106,6 +107,7 @@ def sweep_command(
     from aeroharvest.sweeps import check_sweep_size, parse_range, range_count, sweep
 
     resolved = resolve_case(case, assignments, no_harvester)
+    out = netcdf_out(out)
     texts = {}
     for item in varies:
         if "=" not in item:

@@ -22,6 +22,7 @@ from aeroharvest.cli.support import (
     exit_with_status,
     force_option,
     name_flags,
+    netcdf_out,
     status_text,
     user_errors,
     whole,
@@ -52,7 +53,8 @@ from aeroharvest.validation import ParameterError
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
     default=None,
-    help="Write the history to FILE.nc (NetCDF) or FILE.csv.",
+    help="Write the history to FILE.nc (NetCDF) or FILE.csv (.nc is added to a FILE without a "
+    "suffix).",
 )
 @force_option
 @user_errors
@@ -83,8 +85,7 @@ def simulate(
     from aeroharvest.storage import write_time_history
     from aeroharvest.validation import check_range
 
-    if out is not None and out.suffix not in (".nc", ".csv"):
-        raise ParameterError(f"--out {str(out)!r}: the file must end in .nc or .csv")
+    out = netcdf_out(out, ".csv")
     from aeroharvest.integrators import IntegratorSettings
 
     resolved = resolve_case(case, assignments, no_harvester)
@@ -186,7 +187,11 @@ def search(
     dt,
     as_json,
 ) -> None:
-    """The paper's nonlinear flutter speed (sequential search, Eq. 5), beside the Hopf speed."""
+    """The paper's nonlinear flutter speed (sequential search, Eq. 5), beside the Hopf speed.
+
+    Ctrl-C (or SIGTERM) stops it at its next run: the runs made until then are printed, with the
+    status "interrupted" (exit code 130, 143).
+    """
     from tqdm import tqdm
 
     from aeroharvest.analysis.time.search import SearchSettings, nonlinear_flutter_search
@@ -257,12 +262,20 @@ def search(
 )
 @click.option("--dt", type=float, default=None, help="RK4 step (default 0.02).")
 @click.option(
-    "--out", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Write to FILE.nc."
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Write to FILE.nc (.nc is added to a FILE without a suffix).",
 )
+@force_option
 @click.option("--json", "as_json", is_flag=True, help="Print the sweep as JSON.")
 @user_errors
-def march(case, assignments, no_harvester, speeds, settle, window, dt, out, as_json) -> None:
-    """Hysteresis by brute force: march up in speed, each run from the last state, then down."""
+def march(case, assignments, no_harvester, speeds, settle, window, dt, out, force, as_json) -> None:
+    """Hysteresis by brute force: march up in speed, each run from the last state, then down.
+
+    Ctrl-C (or SIGTERM) stops it at its next run: the runs made until then are printed and
+    written (the others nan, status "interrupted"; exit code 130, 143).
+    """
     from tqdm import tqdm
 
     from aeroharvest.analysis.time.march import MarchSettings
@@ -275,6 +288,8 @@ def march(case, assignments, no_harvester, speeds, settle, window, dt, out, as_j
     settings = MarchSettings(
         settle_time=settle, window=window, integrator=IntegratorSettings.from_options(dt=dt)
     )
+    out = netcdf_out(out)
+    check_out(out, "march", force)
     with tqdm(total=2 * len(values), desc="march", unit="run", disable=None, leave=False) as bar:
         result = run_march(
             resolve_case(case, assignments, no_harvester),
@@ -283,7 +298,8 @@ def march(case, assignments, no_harvester, speeds, settle, window, dt, out, as_j
             progress=lambda done, total: bar.update(),
         )
     if out is not None:
-        write_dataset(result.to_xarray(), out)
+        with whole():
+            write_dataset(result.to_xarray(), out)
         click.echo(f"wrote {out}", err=as_json)
     if as_json:
         echo_json(result.to_dict())

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from time import perf_counter
 
 import numpy as np
 
@@ -42,10 +43,46 @@ from aeroharvest.integrators.settings import IntegratorSettings, given
 from aeroharvest.integrators.step_stability import check_fixed_step
 from aeroharvest.integrators.tableaus import RK4, TABLEAUS
 from aeroharvest.integrators.vector_field import FieldStack, VectorField
+from aeroharvest.processes import python_handlers_deferred
 from aeroharvest.validation import ParameterError, check_bool, check_range
 
 #: Trajectories per block: a block's work arrays (a few ``n * BLOCK`` doubles) stay in L1.
 BLOCK = 64
+#: How long one call of the batch kernel runs, in seconds: a long batch is made in calls of about
+#: this (:func:`next_call_steps`), so that SIGINT or SIGTERM stops it within about that. Calls much
+#: shorter cost time: the threads of the parallel kernel wait actively (spin) around each call.
+CALL_SECONDS = 0.25
+#: The work of the first call, in lane-steps times states squared (the cost of a step of ``A y``):
+#: a few hundredths of a second on one core of this project's machines (:func:`first_call_steps`).
+CALL_WORK = 2**25
+
+
+def first_call_steps(m: int, n: int) -> int:
+    """The steps of the first call of the batch kernel for ``m`` trajectories of ``n`` states:
+    as many as make :data:`CALL_WORK`, lanes counted by the groups of
+    :data:`~aeroharvest.integrators.codegen.BATCH_LANES` that run together.
+
+    Examples
+    --------
+    >>> first_call_steps(16, 5) == CALL_WORK // (16 * 25)
+    True
+    """
+    lanes = -(-m // codegen.BATCH_LANES) * codegen.BATCH_LANES
+    return max(1, CALL_WORK // (lanes * n * n))
+
+
+def next_call_steps(steps: int, seconds: float) -> int:
+    """The steps of the next call, for about :data:`CALL_SECONDS`, after a call of ``steps``
+    steps that took ``seconds`` (at most 8 times as many, at least half as many). Where the calls
+    begin and end changes no bit of the results (the run is carried from call to call as is).
+
+    Examples
+    --------
+    >>> next_call_steps(1000, CALL_SECONDS / 2), next_call_steps(1000, 60.0)
+    (2000, 500)
+    """
+    ratio = CALL_SECONDS / max(seconds, 1e-9)
+    return max(1, int(steps * min(8.0, max(0.5, ratio))))
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -209,20 +246,21 @@ def integrate_batch_adaptive(
     first = settings.first_step if settings.first_step is not None else min(1e-2, t_end)
     largest = float(settings.max_step if settings.max_step is not None else np.inf)
     kernel = codegen.adaptive_batch_kernel(tableau, stack.template, fma=settings.fma)
-    final, time, status, steps, rejected = kernel(
-        _lanes_last("matrices", stack.matrices, m, (n, n)),
-        _lanes_last("vectors", stack.vectors, m, stack.vectors.shape[1:]),
-        _lanes_last("parameters", stack.parameters, m, stack.parameters.shape[1:]),
-        _lanes_last("y0s", y0_values, m, (n,)),
-        float(t_end),
-        float(given(settings.rtol, "rtol")),
-        float(given(settings.atol, "atol")),
-        float(first),
-        largest,
-        int(given(settings.max_steps, "max_steps")),
-        bounds,
-        int(block),
-    )
+    with python_handlers_deferred():  # a handler that raises as the kernel returns: a crash
+        final, time, status, steps, rejected = kernel(
+            _lanes_last("matrices", stack.matrices, m, (n, n)),
+            _lanes_last("vectors", stack.vectors, m, stack.vectors.shape[1:]),
+            _lanes_last("parameters", stack.parameters, m, stack.parameters.shape[1:]),
+            _lanes_last("y0s", y0_values, m, (n,)),
+            float(t_end),
+            float(given(settings.rtol, "rtol")),
+            float(given(settings.atol, "atol")),
+            float(first),
+            largest,
+            int(given(settings.max_steps, "max_steps")),
+            bounds,
+            int(block),
+        )
     return AdaptiveBatchResult(
         final_state=final.T.copy(),
         time=time,
@@ -292,6 +330,13 @@ def integrate_batch(
         also ``peak_count``, ``last_peak``, ``last_peak_time``, ``previous_peak`` and
         ``previous_peak_time`` (nan where fewer peaks were found).
 
+    Notes
+    -----
+    A long batch is made in calls of the kernel of about :data:`CALL_SECONDS` each, every run
+    carried from one call to the next as it is (the same bits, however it is divided). SIGINT and
+    SIGTERM wait for the end of the call: their Python handlers (``KeyboardInterrupt``, a sweep's
+    stop) run between two calls, never inside the compiled code nor as it returns.
+
     Examples
     --------
     >>> system = AeroelasticSystem(case)
@@ -335,11 +380,10 @@ def integrate_batch(
     bounds = np.broadcast_to(bounds, (n,)).copy()
     check_fixed_step(RK4, stack.matrices, float(dt))
     kernel = codegen.batch_kernel(RK4, template, fma=fma)
-    final, max_abs, mean_square, status, steps, count, times, values = kernel(
+    inputs = (
         _lanes_last("matrices", stack.matrices, m, (n, n)),
         _lanes_last("vectors", stack.vectors, m, stack.vectors.shape[1:]),
         _lanes_last("parameters", stack.parameters, m, stack.parameters.shape[1:]),
-        _lanes_last("y0s", y0_values, m, (n,)),
         float(dt),
         int(n_steps),
         int(window),
@@ -347,6 +391,26 @@ def integrate_batch(
         int(block),
         -1 if signal is None else int(signal),
     )
+    # what a run carries from one call to the next (the state starts as y0), and the outputs
+    carried = (_lanes_last("y0s", y0_values, m, (n,)).copy(),) + tuple(
+        np.zeros((n, m)) for _ in range(3)
+    )
+    final, max_abs, mean_square = (np.empty((n, m)) for _ in range(3))
+    status = np.zeros(m, dtype=np.int64)
+    steps = np.full(m, int(n_steps), dtype=np.int64)
+    count = np.zeros(m, dtype=np.int64)
+    times, values = np.full((2, m), np.nan), np.full((2, m), np.nan)
+    outputs = (final, max_abs, mean_square, status, steps, count, times, values)
+    first, per_call = 1, first_call_steps(m, n)
+    while first <= n_steps:
+        last = min(int(n_steps), first + per_call - 1)
+        started = perf_counter()
+        # a signal waits for the end of the call (CALL_SECONDS): its handler may raise, which
+        # inside the call, or as it returns, crashed the process
+        with python_handlers_deferred():
+            kernel(*inputs, first, last, *carried, *outputs)
+        per_call = next_call_steps(last - first + 1, perf_counter() - started)
+        first = last + 1
     peaks = {}
     if signal is not None:
         peaks = {

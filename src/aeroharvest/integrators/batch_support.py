@@ -19,8 +19,10 @@ __all__ = [
     "finish_block",
     "hermite_peak",
     "reduce_window",
+    "running_lanes",
     "screen_block",
     "start_block",
+    "store_block",
     "track_peaks",
 ]
 
@@ -40,11 +42,29 @@ def copy_lanes(array, offset, width, out):
 
 @_helper
 def start_block(y0s, offset, y):
-    """The block's initial states: ``y[:, t] = y0s[:, offset + t]``."""
+    """The block's states (or slopes, sums) where a call starts: ``y[:, t] = y0s[:, offset + t]``."""
     n, width = y.shape
     for i in range(n):
         for t in range(width):
             y[i, t] = y0s[i, offset + t]
+
+
+@_helper
+def store_block(y, offset, out):
+    """The block's states (or sums) kept for the next call: ``out[:, offset + t] = y[:, t]``."""
+    n, width = y.shape
+    for i in range(n):
+        for t in range(width):
+            out[i, offset + t] = y[i, t]
+
+
+@_helper
+def running_lanes(status, offset, width):
+    """How many of the block's lanes are still running (their status is still ``SUCCESS``)."""
+    running = 0
+    for t in range(width):
+        running += 1 if status[offset + t] == SUCCESS else 0
+    return running
 
 
 @_helper

@@ -24,6 +24,7 @@ from aeroharvest.analysis.bifurcation.hopf import HopfPoint, hopf
 from aeroharvest.model import Case
 from aeroharvest.model.case import check_case
 from aeroharvest.model.keys import check_key, with_values
+from aeroharvest.processes import stop_at_safe_points
 from aeroharvest.results import Outcome
 from aeroharvest.status import BoundaryStatus, HopfStatus
 from aeroharvest.validation import ParameterError
@@ -76,7 +77,8 @@ class HopfBoundary(Outcome):
     message : str
         What was found, in words.
     status : BoundaryStatus, optional
-        ``"traced"`` (a Hopf point at every value), ``"incomplete"`` or ``"not-found"``.
+        ``"traced"`` (a Hopf point at every value), ``"incomplete"``, ``"not-found"``, or
+        ``"interrupted"`` (stopped by Ctrl-C between two values: the values done until then).
 
     See Also
     --------
@@ -233,7 +235,8 @@ def hopf_boundary(
     -------
     HopfBoundary
         The Hopf point (speed, frequency, ``l1``, criticality) at every value, the located
-        Bautin points, and the folds if asked for.
+        Bautin points, and the folds if asked for; stopped by Ctrl-C between two values, the
+        values done until then (status ``"interrupted"``).
 
     Raises
     ------
@@ -266,16 +269,27 @@ def hopf_boundary(
         return hopf(at(value), first, speed=speed, range=first_range)
 
     points = []
-    for k, value in enumerate(values):
-        found = point_at(value)
-        fold = fold_amplitude = None
-        if folds and found.status == HopfStatus.FOUND:
-            fold, fold_amplitude = _fold_of(at(value), found, first, speed)
-        points.append(
-            BoundaryPoint(value=float(value), hopf=found, fold=fold, fold_amplitude=fold_amplitude)
-        )
-        if progress is not None:
-            progress(k + 1, len(values))
+    # Ctrl-C (and, from the command line, SIGTERM) stops the boundary between two values
+    with stop_at_safe_points() as stop:
+        for k, value in enumerate(values):
+            if stop.requested:
+                break
+            found = point_at(value)
+            fold = fold_amplitude = None
+            if folds and found.status == HopfStatus.FOUND:
+                fold, fold_amplitude = _fold_of(at(value), found, first, speed)
+                if stop.requested:  # the fold's branch may have stopped short of it
+                    break
+            points.append(
+                BoundaryPoint(
+                    value=float(value), hopf=found, fold=fold, fold_amplitude=fold_amplitude
+                )
+            )
+            stop.keeping()
+            if progress is not None:
+                progress(k + 1, len(values))
+    if stop.requested and len(points) < len(values):
+        return _interrupted(case, parameter, first, points, len(values), stop.signal_name)
     bautin, unlocated = _bautin_points(points, point_at)
     count = sum(p.hopf.status == HopfStatus.FOUND for p in points)
     message = (
@@ -300,6 +314,26 @@ def hopf_boundary(
         points=tuple(points),
         bautin=tuple(bautin),
         message=message,
+        status=status,
+    )
+
+
+def _interrupted(
+    case: Case, parameter: str, first: str, points: list, total: int, signal_name: str
+) -> HopfBoundary:
+    """The boundary at the values done before a signal stopped it (Bautin points not located)."""
+    status = BoundaryStatus.INTERRUPTED
+    count = sum(p.hopf.status == HopfStatus.FOUND for p in points)
+    return HopfBoundary(
+        case=case,
+        parameter=parameter,
+        first=first,
+        points=tuple(points),
+        bautin=(),
+        message=(
+            f"interrupted by {signal_name} after {len(points)} of {total} values of {parameter} "
+            f"(Hopf points at {count} of them; Bautin points not located); {status.hint}"
+        ),
         status=status,
     )
 

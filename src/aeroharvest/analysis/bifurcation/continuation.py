@@ -36,6 +36,7 @@ from aeroharvest.analysis.cycles.shooting import (
     newton,
     split_multipliers,
 )
+from aeroharvest.processes import stop_at_safe_points
 from aeroharvest.status import BranchStatus
 from aeroharvest.validation import ParameterError, check_choice, check_range
 
@@ -301,6 +302,16 @@ class Continuation:
 
     # --- the march -----------------------------------------------------------------------------
 
+    def interrupt(self, signal_name: str) -> None:
+        """End the branch where it is, stopped by the signal ``signal_name``."""
+        status = BranchStatus.INTERRUPTED
+        where = "" if self.node is None else f", at {self.parameter} = {self.node.value:.8g}"
+        self.end(
+            status,
+            f"interrupted by {signal_name} after {len(self.points)} points{where}: the branch "
+            f"found until then; {status.hint}",
+        )
+
     def end(self, status: BranchStatus, message: str) -> bool:
         """End the branch with ``status``; False, for :meth:`step` to return."""
         self.status, self.message = status, message
@@ -381,15 +392,23 @@ class Continuation:
         return True
 
     def run(self) -> BranchTrace:
-        """March until the branch ends.
+        """March until the branch ends, or until a signal (Ctrl-C) stops it between two steps
+        (:func:`~aeroharvest.processes.stop_at_safe_points`): then its status is
+        ``"interrupted"`` and it holds the points found until then.
 
         Returns
         -------
         BranchTrace
             The points, the bifurcations, the status and the message.
         """
-        while self.step():
-            pass
+        with stop_at_safe_points() as stop:
+            stop.keeping()  # the first point is found
+            going = True
+            while going:
+                if stop.requested:
+                    self.interrupt(stop.signal_name)
+                    break
+                going = self.step()
         return BranchTrace(
             points=tuple(self.points),
             bifurcations=tuple(self.bifurcations),

@@ -27,6 +27,7 @@ from aeroharvest.analysis.time.starts import critical_perturbation, start_state
 from aeroharvest.integrators import IntegratorSettings
 from aeroharvest.model import AeroelasticSystem, Case
 from aeroharvest.model.case import check_case
+from aeroharvest.processes import stop_at_safe_points
 from aeroharvest.results import Outcome
 from aeroharvest.status import MarchStatus, RunStatus
 from aeroharvest.validation import ParameterError, check_range
@@ -93,13 +94,14 @@ class Hysteresis(Outcome):
         The settled half peak-to-peak amplitude of ``h`` (semichords) at each speed, in the
         order of ``speeds`` (nan where a run was unbounded).
     up_status, down_status : tuple of RunStatus
-        The runs' statuses.
+        The runs' statuses (``"interrupted"`` for a run a signal kept from being made).
     settings : MarchSettings
         The settings used.
     message : str
         What was found, in words.
     status : MarchStatus
-        ``"swept"`` (every run completed or passed the displacement bound) or ``"runs-failed"``.
+        ``"swept"`` (every run completed or passed the displacement bound), ``"runs-failed"``, or
+        ``"interrupted"`` (stopped by Ctrl-C between two runs: the runs made until then).
 
     See Also
     --------
@@ -117,8 +119,8 @@ class Hysteresis(Outcome):
     speeds: np.ndarray
     up: np.ndarray
     down: np.ndarray
-    up_status: tuple[RunStatus, ...]
-    down_status: tuple[RunStatus, ...]
+    up_status: tuple[RunStatus | MarchStatus, ...]
+    down_status: tuple[RunStatus | MarchStatus, ...]
     settings: MarchSettings
     message: str
     status: MarchStatus = MarchStatus.SWEPT
@@ -216,7 +218,8 @@ def march(case: Case, speeds, settings: MarchSettings | None = None, progress=No
     Returns
     -------
     Hysteresis
-        The settled amplitude of ``h`` at every speed, up and down.
+        The settled amplitude of ``h`` at every speed, up and down; stopped by Ctrl-C between
+        two runs, the runs made until then (status ``"interrupted"``).
 
     Raises
     ------
@@ -247,11 +250,14 @@ def march(case: Case, speeds, settings: MarchSettings | None = None, progress=No
     total = 2 * len(speeds)
     done = 0
 
-    def sweep(order, state):
+    def sweep(order, state, stop):
         amplitudes = np.full(len(speeds), np.nan)
-        statuses: list[RunStatus] = [RunStatus.COMPLETED] * len(speeds)
+        # a run a signal kept from being made: "interrupted" (its amplitude nan)
+        statuses: list[RunStatus | MarchStatus] = [MarchStatus.INTERRUPTED] * len(speeds)
         nonlocal done
         for k in order:
+            if stop.requested:
+                break
             run = simulate(
                 case,
                 speed=float(speeds[k]),
@@ -269,25 +275,37 @@ def march(case: Case, speeds, settings: MarchSettings | None = None, progress=No
             else:  # unbounded: go on from a small perturbation of the equilibrium
                 state = critical_perturbation(case, float(speeds[k]), settings.start_amplitude)
             done += 1
+            stop.keeping()  # a run is made
             if progress is not None:
                 progress(done, total)
         return amplitudes, statuses, state
 
-    up, up_status, state = sweep(range(len(speeds)), start)
-    down, down_status, _ = sweep(range(len(speeds) - 1, -1, -1), state)
+    # Ctrl-C (and, from the command line, SIGTERM) stops the march between two runs
+    with stop_at_safe_points() as stop:
+        up, up_status, state = sweep(range(len(speeds)), start, stop)
+        down, down_status, _ = sweep(range(len(speeds) - 1, -1, -1), state, stop)
+    status = MarchStatus.SWEPT
     message = f"swept up {how}, then down from the last state"
+    if stop.requested and done < total:
+        status = MarchStatus.INTERRUPTED
+        message = (
+            f"interrupted by {stop.signal_name} after {done} of {total} runs (up {how}, then "
+            f"down): the runs not made are nan, status {status.value!r}; {status.hint}"
+        )
     answered = (RunStatus.COMPLETED, RunStatus.OUT_OF_BOUNDS)  # past the bound: unbounded
     failed = [
         (float(u), s)
         for statuses in (up_status, down_status)  # both in the order of the speeds
         for u, s in zip(speeds, statuses, strict=True)
-        if s not in answered
+        if s not in answered and s != MarchStatus.INTERRUPTED
     ]
-    status = MarchStatus.SWEPT
     if failed:
-        status = MarchStatus.RUNS_FAILED
+        if status == MarchStatus.SWEPT:
+            status = MarchStatus.RUNS_FAILED
         where = ", ".join(f"{s} at {u:.6g}" for u, s in failed[:5])
-        message += f"; {len(failed)} of {total} runs failed ({where}): {status.hint}"
+        message += (
+            f"; {len(failed)} of {total} runs failed ({where}): {MarchStatus.RUNS_FAILED.hint}"
+        )
     return Hysteresis(
         case=case,
         speeds=speeds,

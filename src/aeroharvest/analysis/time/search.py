@@ -33,6 +33,7 @@ from aeroharvest.integrators import IntegratorSettings
 from aeroharvest.integrators.driver import steps_for
 from aeroharvest.model import Case
 from aeroharvest.model.case import check_case
+from aeroharvest.processes import stop_at_safe_points
 from aeroharvest.results import Outcome, scalar_dataset
 from aeroharvest.status import RunStatus, SearchStatus
 from aeroharvest.validation import ParameterError, check_range
@@ -141,7 +142,8 @@ class NonlinearFlutter(Outcome):
     hopf_speed : float or None
         The linear flutter (Hopf) speed of the same case.
     status : SearchStatus
-        ``"found"``, ``"not-found"``, ``"fired-at-start"`` or ``"runs-failed"``.
+        ``"found"``, ``"not-found"``, ``"fired-at-start"``, ``"runs-failed"`` or
+        ``"interrupted"`` (stopped by Ctrl-C between two runs: ``evaluations`` holds the runs made).
     message : str
         What was found, in words.
     settings : SearchSettings
@@ -307,16 +309,28 @@ def nonlinear_flutter_search(
     hopf = linear_flutter(case).speed
     evaluations: list[Evaluation] = []
     steps = search_steps(settings)
-    try:
-        speed = next(steps)
-        while True:
-            e = peak_objective(case, speed, settings)
-            evaluations.append(e)
-            if progress is not None:
-                progress(e)
-            speed = steps.send(e)
-    except StopIteration as stop:
-        outcome = stop.value
+    # Ctrl-C (and, from the command line, SIGTERM) stops the search between two runs
+    with stop_at_safe_points() as stop:
+        try:
+            speed = next(steps)
+            while not stop.requested:
+                e = peak_objective(case, speed, settings)
+                evaluations.append(e)
+                stop.keeping()
+                if progress is not None:
+                    progress(e)
+                speed = steps.send(e)
+            status = SearchStatus.INTERRUPTED
+            tried = sorted(e.speed for e in evaluations)
+            where = f" (speeds {tried[0]:.6g} to {tried[-1]:.6g})" if tried else ""
+            outcome = (
+                None,
+                status,
+                f"interrupted by {stop.signal_name} after {len(evaluations)} runs{where}, before "
+                f"the speed was found; {status.hint}",
+            )
+        except StopIteration as end:
+            outcome = end.value
     return search_result(case, hopf, outcome, settings, evaluations)
 
 
@@ -361,7 +375,7 @@ def search_result(
             count = f"{len(speeds)} of {total} runs" if not parts else f"{len(speeds)}"
             parts.append(f"{count} {_FAILED_RUN.get(name, 'ended ' + name)} (speed {where})")
         counted = ", ".join(parts)
-        if sum(len(v) for v in failed.values()) == total:
+        if sum(len(v) for v in failed.values()) == total and status != SearchStatus.INTERRUPTED:
             status = SearchStatus.RUNS_FAILED
             hints = "; ".join(_WHAT_TO_CHANGE[n] for n in failed if n in _WHAT_TO_CHANGE)
             message = f"no run gave the criterion of Eq. (5): {counted}"
