@@ -16,7 +16,16 @@ from aeroharvest.cli.app import (
 )
 from aeroharvest.cli.costs import budget_option, check_work
 from aeroharvest.cli.estimates import boundary_work, branch_work, hopf_work
-from aeroharvest.cli.support import check_speed, exit_with_status, status_text, user_errors
+from aeroharvest.cli.support import (
+    check_out,
+    check_speed,
+    exit_with_status,
+    force_option,
+    netcdf_out,
+    status_text,
+    user_errors,
+    whole,
+)
 from aeroharvest.validation import ParameterError, check_range
 
 #: The largest magnitude of a case key's value in a range the command line is given.
@@ -122,8 +131,9 @@ def hopf(case, assignments, no_harvester, parameter, speed, search_range, as_jso
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
     default=None,
-    help="Write the branch to FILE.nc.",
+    help="Write the branch to FILE.nc (.nc is added to a FILE without a suffix).",
 )
+@force_option
 @click.option("--json", "as_json", is_flag=True, help="Print the branch as JSON.")
 @budget_option
 @user_errors
@@ -139,9 +149,14 @@ def branch(
     from_lco,
     hopf_range,
     out,
+    force,
     as_json,
 ) -> None:
-    """Continue a branch of limit cycles: amplitudes, powers, stability, folds, tori."""
+    """Continue a branch of limit cycles: amplitudes, powers, stability, folds, tori.
+
+    Ctrl-C (or SIGTERM) stops it at its next point: the branch found until then is printed and
+    written, with the status "interrupted" (exit code 130, 143).
+    """
     from tqdm import tqdm
 
     from aeroharvest.analysis.bifurcation.case_branch import continue_cycles
@@ -150,6 +165,8 @@ def branch(
     from aeroharvest.storage import write_dataset
 
     resolved = resolve_case(case, assignments, no_harvester)
+    out = netcdf_out(out)
+    check_out(out, "branch", force)
     at_values = comma_values(at)
     bounds = None if hopf_range is None else low_high(hopf_range, "--hopf-range")
     if speed is not None:
@@ -187,7 +204,8 @@ def branch(
             progress=progress,
         )
     if out is not None:
-        write_dataset(result.to_xarray(), out)
+        with whole():
+            write_dataset(result.to_xarray(), out)
         click.echo(f"wrote {out}", err=as_json)
     if as_json:
         echo_json(result.to_dict())
@@ -221,13 +239,21 @@ def branch(
     "--folds", is_flag=True, help="Also the fold of cycles where the Hopf point is subcritical."
 )
 @click.option(
-    "--out", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Write to FILE.nc."
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Write to FILE.nc (.nc is added to a FILE without a suffix).",
 )
+@force_option
 @click.option("--json", "as_json", is_flag=True, help="Print the boundary as JSON.")
 @budget_option
 @user_errors
-def boundary(case, assignments, no_harvester, second, points, folds, out, as_json) -> None:
-    """The Hopf (flutter) boundary against a second parameter, with l1 and Bautin points."""
+def boundary(case, assignments, no_harvester, second, points, folds, out, force, as_json) -> None:
+    """The Hopf (flutter) boundary against a second parameter, with l1 and Bautin points.
+
+    Ctrl-C (or SIGTERM) stops it at its next value: the values done until then are printed and
+    written, with the status "interrupted" (exit code 130, 143).
+    """
     import numpy as np
     from tqdm import tqdm
 
@@ -242,6 +268,8 @@ def boundary(case, assignments, no_harvester, second, points, folds, out, as_jso
     low, high = low_high(text, "--param")
     if points < 2:
         raise ParameterError(f"--points {points}: at least 2")
+    out = netcdf_out(out)
+    check_out(out, "boundary", force)
     resolved = resolve_case(case, assignments, no_harvester)
     _check_values(resolved, key.strip(), (low, high), "--param", None)
     check_work(boundary_work(resolved, points, folds))
@@ -254,7 +282,8 @@ def boundary(case, assignments, no_harvester, second, points, folds, out, as_jso
             progress=lambda done, total: bar.update(),
         )
     if out is not None:
-        write_dataset(result.to_xarray(), out)
+        with whole():
+            write_dataset(result.to_xarray(), out)
         click.echo(f"wrote {out}", err=as_json)
     if as_json:
         echo_json(result.to_dict())

@@ -14,6 +14,7 @@ from aeroharvest.cli.costs import budget_option, check_work
 from aeroharvest.cli.estimates import sweep_work
 from aeroharvest.cli.support import (
     SettingOption,
+    netcdf_out,
     user_errors,
 )
 from aeroharvest.validation import ParameterError
@@ -68,8 +69,8 @@ def _parse_settings(pairs) -> dict:
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
     required=True,
-    help="NetCDF file; an interrupted sweep rerun with the same arguments resumes. Locked "
-    "(FILE.lock) while the sweep runs.",
+    help="NetCDF file (.nc is added to a FILE without a suffix); an interrupted sweep rerun with "
+    "the same arguments resumes. Locked (FILE.lock) while the sweep runs.",
 )
 @click.option(
     "--force",
@@ -109,6 +110,7 @@ def sweep_command(
     from aeroharvest.sweeps import check_sweep_size, parse_range, range_count, sweep
 
     resolved = resolve_case(case, assignments, no_harvester)
+    out = netcdf_out(out)
     texts = {}
     for item in varies:
         if "=" not in item:
