@@ -651,7 +651,9 @@ def workspace(tmp_path_factory):
 
 
 def run_command(folder: Path, args: list[str]) -> None:
-    for path in list(folder.rglob("out*")) + [folder / "sub"]:  # outputs of the last run
+    # outputs of the last run (plot's default figure beside its input too: it replaces a figure
+    # it drew, as every command replaces its own kind of result)
+    for path in list(folder.rglob("out*")) + list(folder.glob("*.png")) + [folder / "sub"]:
         if path.is_file():
             path.unlink()
     unrelated = folder / "unrelated.dat"

@@ -49,7 +49,7 @@ LONG = {
     ),
     "search": (
         "seed-quasi-steady --start 0.1 --step 1e-4 --max-speed 9.9 --t-end 200".split(),
-        rb"search: (\d+)run ",
+        rb"(\d+)/\d+ \[",
         20,
     ),
 }

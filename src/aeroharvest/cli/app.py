@@ -56,7 +56,10 @@ def resolve_case(case: str, assignments, no_harvester: bool):
 
 
 def echo_json(data: dict) -> None:
-    click.echo(json.dumps(data, indent=2, default=float))
+    """Print a result's JSON document, its ``message`` in the running command's words."""
+    from aeroharvest.cli.language import spoken
+
+    click.echo(json.dumps(spoken(data), indent=2, default=float))
 
 
 def comma_values(text: str | None) -> list[float]:

@@ -16,6 +16,7 @@ from aeroharvest.cli.app import (
 )
 from aeroharvest.cli.costs import budget_option, check_work
 from aeroharvest.cli.estimates import boundary_work, branch_work, hopf_work
+from aeroharvest.cli.settings import apply_settings, setting_option
 from aeroharvest.cli.support import (
     check_out,
     check_speed,
@@ -66,16 +67,27 @@ def _check_values(case, key: str, values, flag: str, speed: float | None) -> Non
             )
 
 
+#: Settings ``hopf`` does not take by ``--setting``: the speed range is ``--range``, and the
+#: exact-Theodorsen comparison is ``flutter``'s.
+HOPF_OWN = {"min_speed": "--range", "max_speed": "--range", "compare_theodorsen": "the flutter command"}
+
+
 @click.command()
 @case_options
 @parameter_options
 @click.option("--range", "search_range", default=None, metavar="LOW:HIGH", help="Search range.")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+@setting_option(
+    "aeroharvest.analysis.linear.common.FlutterSettings", "min_speed,max_speed,compare_theodorsen"
+)
 @budget_option
 @user_errors
-def hopf(case, assignments, no_harvester, parameter, speed, search_range, as_json) -> None:
+def hopf(
+    case, assignments, no_harvester, parameter, speed, search_range, as_json, setting_pairs=()
+) -> None:
     """Hopf point, first Lyapunov coefficient l1 and criticality (super- or subcritical)."""
     from aeroharvest.analysis.bifurcation.hopf import hopf as find
+    from aeroharvest.analysis.linear.common import FlutterSettings
 
     resolved = resolve_case(case, assignments, no_harvester)
     if speed is not None:
@@ -84,7 +96,8 @@ def hopf(case, assignments, no_harvester, parameter, speed, search_range, as_jso
     if bounds is not None:
         _check_values(resolved, parameter, bounds, "--range", speed)
     check_work(hopf_work())
-    result = find(resolved, parameter, speed=speed, range=bounds)
+    settings = apply_settings(FlutterSettings(), setting_pairs, HOPF_OWN)
+    result = find(resolved, parameter, speed=speed, range=bounds, settings=settings)
     if as_json:
         echo_json(result.to_dict())
     else:
@@ -100,7 +113,7 @@ def hopf(case, assignments, no_harvester, parameter, speed, search_range, as_jso
                 f"K_h:                  {result.amplitude_coefficient:.8g}  (A_h^2 = K_h (p - p_H))"
             )
         click.echo(f"criticality:          {result.criticality}")
-        click.echo(f"status: {result.status}: {result.message}")
+        click.echo(f"status: {status_text(result.status, result.message)}")
     exit_with_status(result.status)
 
 
@@ -135,6 +148,7 @@ def hopf(case, assignments, no_harvester, parameter, speed, search_range, as_jso
 )
 @force_option
 @click.option("--json", "as_json", is_flag=True, help="Print the branch as JSON.")
+@setting_option("aeroharvest.analysis.bifurcation.branch.ContinuationSettings")
 @budget_option
 @user_errors
 def branch(
@@ -151,6 +165,7 @@ def branch(
     out,
     force,
     as_json,
+    setting_pairs=(),
 ) -> None:
     """Continue a branch of limit cycles: amplitudes, powers, stability, folds, tori.
 
@@ -159,6 +174,7 @@ def branch(
     """
     from tqdm import tqdm
 
+    from aeroharvest.analysis.bifurcation.branch import ContinuationSettings
     from aeroharvest.analysis.bifurcation.case_branch import continue_cycles
     from aeroharvest.analysis.cycles.common import LimitCycle
     from aeroharvest.analysis.cycles.limit_cycle import limit_cycle
@@ -177,6 +193,7 @@ def branch(
     _check_values(resolved, parameter, at_values, "--at", speed)
     if bounds is not None:
         _check_values(resolved, parameter, bounds, "--hopf-range", speed)
+    settings = apply_settings(ContinuationSettings(), setting_pairs)
     check_work(branch_work(resolved, max_points, from_lco))
     start: str | LimitCycle = "hopf"
     if from_lco is not None:
@@ -201,6 +218,7 @@ def branch(
             at=at_values,
             max_points=max_points,
             hopf_range=bounds,
+            settings=settings,
             progress=progress,
         )
     if out is not None:
@@ -219,7 +237,7 @@ def branch(
             )
         for b in result.bifurcations:
             click.echo(f"{b.type} at {b.point.value:.10g} (A_h = {b.point.amplitude.get('h'):.6g})")
-        click.echo(f"status: {result.status}: {result.message}")
+        click.echo(f"status: {status_text(result.status, result.message)}")
     exit_with_status(result.status)
 
 

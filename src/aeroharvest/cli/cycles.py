@@ -15,6 +15,7 @@ from aeroharvest.cli.app import (
 from aeroharvest.cli.costs import budget_option, check_work
 from aeroharvest.cli.estimates import lco_work
 from aeroharvest.cli.progress import settling_bar
+from aeroharvest.cli.settings import apply_settings, setting_option
 from aeroharvest.cli.support import (
     check_history_memory,
     check_out,
@@ -50,10 +51,23 @@ from aeroharvest.cli.support import (
 )
 @force_option
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+@setting_option("aeroharvest.analysis.cycles.common.CycleSettings", "max_time,method,dt,rtol,atol")
 @budget_option
 @user_errors
 def lco(
-    case, assignments, no_harvester, speed, method, dt, rtol, atol, max_time, out, force, as_json
+    case,
+    assignments,
+    no_harvester,
+    speed,
+    method,
+    dt,
+    rtol,
+    atol,
+    max_time,
+    out,
+    force,
+    as_json,
+    setting_pairs=(),
 ) -> None:
     """Limit cycle at one speed: period, amplitudes, mean powers per cycle, energy balance."""
     from aeroharvest.analysis.cycles.common import CycleSettings
@@ -66,6 +80,9 @@ def lco(
         CycleSettings().integrator, method=method, dt=dt, rtol=rtol, atol=atol
     )
     settings = CycleSettings(integrator=integrator, max_time=max_time)
+    own = {"max_time": "--max-time", "method": "--method", "dt": "--dt", "rtol": "--rtol"}
+    settings = apply_settings(settings, setting_pairs, own | {"atol": "--atol"})
+    integrator = settings.integrator
     check_speed("speed", speed)
     resolved = resolve_case(case, assignments, no_harvester)
     check_history_memory(

@@ -13,6 +13,7 @@ from aeroharvest.cli.app import (
 )
 from aeroharvest.cli.costs import budget_option, check_work
 from aeroharvest.cli.estimates import eigenvalues_work, flutter_work
+from aeroharvest.cli.settings import apply_settings, setting_option
 from aeroharvest.cli.support import (
     FLAGS,
     check_out,
@@ -37,9 +38,10 @@ from aeroharvest.cli.support import (
     help="Highest speed U/(omega_h b) scanned.",
 )
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+@setting_option("aeroharvest.analysis.linear.common.FlutterSettings", "max_speed")
 @budget_option
 @user_errors
-def flutter(case, assignments, no_harvester, max_speed, as_json) -> None:
+def flutter(case, assignments, no_harvester, max_speed, as_json, setting_pairs=()) -> None:
     """Linear flutter (Hopf) speed and frequency from the eigenvalues of A(U).
 
     Exact Theodorsen cases solve det Z(i omega, U) = 0 instead; Jones-Wagner and Peters cases also
@@ -50,6 +52,7 @@ def flutter(case, assignments, no_harvester, max_speed, as_json) -> None:
 
     resolved = resolve_case(case, assignments, no_harvester)
     settings = FlutterSettings(max_speed=max_speed, compare_theodorsen=True)
+    settings = apply_settings(settings, setting_pairs, {"max_speed": "--max-speed"})
     check_work(flutter_work(settings))
     result = linear_flutter(resolved, settings)
     if as_json:

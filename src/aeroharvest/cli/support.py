@@ -8,7 +8,6 @@ import contextlib
 import functools
 import logging
 import os
-import re
 import signal
 import sys
 import warnings
@@ -16,78 +15,11 @@ from pathlib import Path
 
 import click
 
+from aeroharvest.cli.language import COMMON_FLAGS, FLAGS, Words, name_flags, speak, speaking
 from aeroharvest.status import USER_ERROR, exit_code
 from aeroharvest.validation import ParameterError
 
-#: Per command: the settings' field names and the flags a user typed for them, so that messages
-#: name the flag (``--max-speed``) rather than the field (``search.max_speed``).
-FLAGS: dict[str, dict[str, str]] = {
-    "flutter": {"flutter.max_speed": "--max-speed"},
-    "simulate": {
-        "speed": "--speed",
-        "t_end": "--t-end",
-        "dt": "--dt",
-        "rtol": "--rtol",
-        "atol": "--atol",
-        "save_every": "--save-every",
-        "method": "--method",
-    },
-    "search": {
-        "search.tolerance": "--tol",
-        "search.t_end": "--t-end",
-        "search.signal": "--signal",
-        "search.start_speed": "--start",
-        "search.speed_step": "--step",
-        "search.max_speed": "--max-speed",
-        "search.speed_tol": "--speed-tol",
-        "method": "--method",
-        "dt": "--dt",
-    },
-    "lco": {
-        "speed": "--speed",
-        "method": "--method",
-        "dt": "--dt",
-        "rtol": "--rtol",
-        "atol": "--atol",
-        "lco.max_time": "--max-time",
-    },
-    "march": {"dt": "--dt", "march.settle_time": "--settle", "march.window": "--window"},
-    "branch": {
-        "stop": "--to",
-        "at": "--at",
-        "max_points": "--max-points",
-        "speed": "--speed",
-        "range": "--hopf-range",
-    },
-    "hopf": {"speed": "--speed", "range": "--range"},
-    "eigenvalues": {"speed": "--speeds"},
-    "sweep_command": {
-        "store": "--out",
-        "workers": "--workers",
-        "batch_size": "--batch-size",
-        "setting": "--setting",
-    },
-    "reproduce": {"workers": "--workers"},
-}
-
-
-#: For every command: the fields that stand for the same flag everywhere.
-COMMON_FLAGS = {"assignment": "--set"}
-
-#: In a sweep, a quantity's settings come from --setting KEY=VALUE.
-SETTING_FIELD = re.compile(r"(?<![\w.\-])(?:flutter|search|lco|response)\.(\w+)")
-
-
-def name_flags(message: str, flags: dict[str, str]) -> str:
-    """``message`` with the fields of ``flags`` replaced by the flags the user typed.
-
-    A dotted field (``search.max_speed``) is replaced wherever it stands; a plain one (``speed``)
-    only where it names a value (``speed = -1``, ``store 'x.nc'``), not in prose.
-    """
-    for field, flag in flags.items():
-        follows = "" if "." in field else r"(?=\s*=|\s+')"
-        message = re.sub(rf"(?<![\w.\-]){re.escape(field)}(?![\w]){follows}", flag, message)
-    return message
+__all__ = ["COMMON_FLAGS", "FLAGS", "Words", "name_flags", "speak", "speaking"]
 
 
 def fail(message: str, code: int = USER_ERROR) -> None:
@@ -103,10 +35,10 @@ def user_errors(command):
     def wrapper(*args, **kwargs):
         from aeroharvest.processes import Interrupted
 
-        flags = COMMON_FLAGS | FLAGS.get(command.__name__, {})
         stop = signals_for(command.__name__)
+        words = speaking(command.__name__)  # every message the command prints, in its flags
         try:
-            with warnings.catch_warnings(), stop:
+            with warnings.catch_warnings(), stop, words:
                 # a floating-point overflow or invalid operation means the numbers are not an
                 # answer: it ends the command as a numerical failure (exit 4), not a warning
                 warnings.filterwarnings(
@@ -114,12 +46,11 @@ def user_errors(command):
                 )
                 return command(*args, **kwargs)
         except ParameterError as exc:
-            message = name_flags(str(exc), flags)
-            flag = flags.get(exc.field or "")
+            words = Words.of(command.__name__)
+            message = speak(str(exc), words)
+            flag = words.flag_of(exc.field or "")
             if flag is not None and flag not in message:  # the field the user gave by a flag
                 message = f"{message} ({flag})"
-            if command.__name__ == "sweep_command":
-                message = SETTING_FIELD.sub(r"--setting \1", message)
             fail(message)
         except Interrupted as exc:
             from aeroharvest.status import interrupted_exit_code
@@ -261,6 +192,7 @@ def exit_with_status(status: str) -> None:
 
 def status_text(status: str, message: str) -> str:
     """``status: message`` without saying the status twice ("flutter (Hopf point) found")."""
+    message = speak(message)  # in the running command's words
     if message == status or message.startswith(status + " "):
         return message
     return f"{status}: {message}"

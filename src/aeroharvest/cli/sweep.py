@@ -185,6 +185,28 @@ def sweep_command(
     finally:
         if client is not None:
             client.close()
-    failed = int((data["status"].values == "error").sum())
+    click.echo(f"wrote {out}: {status_summary(data)}")
+
+
+def status_summary(data) -> str:
+    """A sweep's points counted by status, those without an answer named as such.
+
+    Examples
+    --------
+    >>> import numpy as np, xarray as xr
+    >>> statuses = np.array(["limit-cycle", "not-settled", "not-settled", "error"])
+    >>> print(status_summary(xr.Dataset({"status": ("speed", statuses)})))  # doctest: +ELLIPSIS
+    4 points (4 speed): 2 not-settled, 1 error, 1 limit-cycle; 3 without an answer (see ...)
+    """
+    from collections import Counter
+
+    from aeroharvest.status import exit_code
+
+    counts = Counter(str(s) for s in data["status"].values.ravel())
     shape = " x ".join(f"{n} {k}" for k, n in data.sizes.items())
-    click.echo(f"wrote {out}: {data['status'].size} points ({shape}), {failed} failed")
+    tally = ", ".join(f"{n} {s}" for s, n in sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])))
+    unanswered = sum(n for s, n in counts.items() if exit_code(s) != 0)
+    text = f"{data['status'].size} points ({shape}): {tally}"
+    if unanswered:
+        text += f"; {unanswered} without an answer (see each point's status and message)"
+    return text

@@ -16,6 +16,7 @@ from aeroharvest.cli.app import (
 from aeroharvest.cli.costs import budget_option, check_work
 from aeroharvest.cli.estimates import march_work, search_runs, search_work, simulate_work
 from aeroharvest.cli.progress import running
+from aeroharvest.cli.settings import apply_settings, setting_option
 from aeroharvest.cli.support import (
     FLAGS,
     MAX_SEARCH_RUNS,
@@ -31,6 +32,20 @@ from aeroharvest.cli.support import (
     whole,
 )
 from aeroharvest.validation import ParameterError
+
+#: The search's own flags: ``--setting`` refuses their keys (one value, one place).
+SEARCH_FLAGS = {
+    "tolerance": "--tol",
+    "relative": "--absolute",
+    "t_end": "--t-end",
+    "signal": "--signal",
+    "start_speed": "--start",
+    "speed_step": "--step",
+    "max_speed": "--max-speed",
+    "speed_tol": "--speed-tol",
+    "method": "--method",
+    "dt": "--dt",
+}
 
 
 @click.command()
@@ -60,6 +75,7 @@ from aeroharvest.validation import ParameterError
     "suffix).",
 )
 @force_option
+@setting_option("aeroharvest.integrators.settings.IntegratorSettings", "method,dt,rtol,atol,fma")
 @budget_option
 @user_errors
 def simulate(
@@ -76,6 +92,7 @@ def simulate(
     fma,
     out,
     force,
+    setting_pairs=(),
 ) -> None:
     """Simulate a time history at one speed (a summary on stdout; the history to --out)."""
     from aeroharvest.analysis.time.simulate import simulate as run_simulation
@@ -114,6 +131,8 @@ def simulate(
     integrator = IntegratorSettings.from_options(
         method=method, dt=dt, rtol=rtol, atol=atol, fma=fma or None
     )
+    own = {"method": "--method", "dt": "--dt", "rtol": "--rtol", "atol": "--atol"}
+    integrator = apply_settings(integrator, setting_pairs, own | {"fma": "--fma"})
     work = simulate_work(resolved, speed, t_end, integrator, save_every)
     check_work(work)
     check_out(out, "time-history", force)
@@ -175,6 +194,10 @@ def simulate(
 @click.option("--method", type=click.Choice(METHODS), default="rk4", show_default=True)
 @click.option("--dt", type=float, default=None, help="RK4 step (default 0.02).")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+@setting_option(
+    "aeroharvest.analysis.time.search.SearchSettings",
+    "tolerance,relative,t_end,signal,start_speed,speed_step,max_speed,speed_tol,method,dt",
+)
 @budget_option
 @user_errors
 def search(
@@ -192,6 +215,7 @@ def search(
     method,
     dt,
     as_json,
+    setting_pairs=(),
 ) -> None:
     """The paper's nonlinear flutter speed (sequential search, Eq. 5), beside the Hopf speed.
 
@@ -214,6 +238,7 @@ def search(
         speed_tol=speed_tol,
         integrator=IntegratorSettings.from_options(method=method, dt=dt),
     )
+    settings = apply_settings(settings, setting_pairs, SEARCH_FLAGS)
     resolved = resolve_case(case, assignments, no_harvester)
     runs = (max_speed - start_speed) / speed_step
     if runs > MAX_SEARCH_RUNS:
@@ -278,9 +303,22 @@ def search(
 )
 @force_option
 @click.option("--json", "as_json", is_flag=True, help="Print the sweep as JSON.")
+@setting_option("aeroharvest.analysis.time.march.MarchSettings", "settle_time,window,dt")
 @budget_option
 @user_errors
-def march(case, assignments, no_harvester, speeds, settle, window, dt, out, force, as_json) -> None:
+def march(
+    case,
+    assignments,
+    no_harvester,
+    speeds,
+    settle,
+    window,
+    dt,
+    out,
+    force,
+    as_json,
+    setting_pairs=(),
+) -> None:
     """Hysteresis by brute force: march up in speed, each run from the last state, then down.
 
     Ctrl-C (or SIGTERM) stops it at its next run: the runs made until then are printed and
@@ -297,6 +335,8 @@ def march(case, assignments, no_harvester, speeds, settle, window, dt, out, forc
     settings = MarchSettings(
         settle_time=settle, window=window, integrator=IntegratorSettings.from_options(dt=dt)
     )
+    own = {"settle_time": "--settle", "window": "--window", "dt": "--dt"}
+    settings = apply_settings(settings, setting_pairs, own)
     resolved = resolve_case(case, assignments, no_harvester)
     check_work(march_work(resolved, speeds, settings))  # before the speeds exist
     values = parse_range(speeds)
@@ -319,8 +359,11 @@ def march(case, assignments, no_harvester, speeds, settle, window, dt, out, forc
         echo_json(result.to_dict())
         exit_with_status(result.status)
         return
-    click.echo(f"{'speed':>12s} {'A_h up':>12s} {'A_h down':>12s}")
-    for u, a, b in zip(result.speeds, result.up, result.down, strict=True):
-        click.echo(f"{u:12.8g} {a:12.6g} {b:12.6g}")
+    click.echo(f"{'speed':>12s} {'A_h up':>12s} {'A_h down':>12s}  {'up':16s} down")
+    rows = zip(
+        result.speeds, result.up, result.down, result.up_status, result.down_status, strict=True
+    )
+    for u, a, b, up, down in rows:  # each run's status: which amplitudes are answers
+        click.echo(f"{u:12.8g} {a:12.6g} {b:12.6g}  {up:16s} {down}")
     click.echo(f"status: {status_text(result.status, result.message)}")
     exit_with_status(result.status)

@@ -429,7 +429,7 @@ class Continuation:
                     BranchStatus.STEP_TOO_SMALL,
                     f"continuation could not converge below the arclength step "
                     f"{self.settings.min_step:g} at {self.parameter} = {base.value:.8g} (a branch "
-                    "point or a sharp turn); lower continuation.min_step or tolerance",
+                    "point or a sharp turn); lower continuation.min_step or continuation.tolerance",
                 )
                 return None
 

@@ -80,7 +80,7 @@ def _cycle_result(
                     f"shooting closed the orbit only onto the equilibrium (amplitude of "
                     f"{settings.signal} {size:.2e}, the motion's {swing:.2e}), which is unstable "
                     f"here (linearised growth rate {growth:.6g} >= 0): no cycle could be "
-                    "established; raise lco.max_time or lco.shoot_from, or set shooting = false"
+                    "established; raise lco.max_time or lco.shoot_from, or set lco.shooting = false"
                 ),
             )
         return LimitCycle(
@@ -300,7 +300,7 @@ class _Settling:
                     f"{self.elapsed:.6g}, but shooting closed its orbit only to "
                     f"{self.failed.residual:.2e}, not lco.shooting_tol = "
                     f"{settings.shooting_tol:g}: raise lco.steps_per_cycle, loosen "
-                    "shooting_tol, or set shooting = false to accept the settled orbit"
+                    "lco.shooting_tol, or set lco.shooting = false to accept the settled orbit"
                 ),
             )
         return LimitCycle(
@@ -308,7 +308,7 @@ class _Settling:
             status=CycleStatus.NOT_SETTLED,
             message=f"the peaks of {settings.signal} still change by {self.last_change:.3g} "
             f"per cycle after t = {self.elapsed:.6g} (growth rate of the linearised "
-            f"system {self.base['growth_rate']:.3g}); raise lco.max_time or loosen settle_rtol",
+            f"system {self.base['growth_rate']:.3g}); raise lco.max_time or loosen lco.settle_rtol",
         )
 
 
