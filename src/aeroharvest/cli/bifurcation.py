@@ -69,7 +69,11 @@ def _check_values(case, key: str, values, flag: str, speed: float | None) -> Non
 
 #: Settings ``hopf`` does not take by ``--setting``: the speed range is ``--range``, and the
 #: exact-Theodorsen comparison is ``flutter``'s.
-HOPF_OWN = {"min_speed": "--range", "max_speed": "--range", "compare_theodorsen": "the flutter command"}
+HOPF_OWN = {
+    "min_speed": "--range",
+    "max_speed": "--range",
+    "compare_theodorsen": "the flutter command",
+}
 
 
 @click.command()

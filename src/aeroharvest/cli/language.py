@@ -204,6 +204,7 @@ def speak(message: str, words: Words | None = None) -> str:
         return words.flag_of(match.group(0)) or match.group(0)
 
     message = _DOTTED.sub(dotted, message)
+
     # a value to give: as typed (``--setting shooting=false``)
     def typed(match: re.Match) -> str:
         return ("give " if match.group(1) else "") + f"--setting {match.group(2)}={match.group(3)}"

@@ -36,9 +36,9 @@ def user_errors(command):
         from aeroharvest.processes import Interrupted
 
         stop = signals_for(command.__name__)
-        words = speaking(command.__name__)  # every message the command prints, in its flags
+        speech = speaking(command.__name__)  # every message the command prints, in its flags
         try:
-            with warnings.catch_warnings(), stop, words:
+            with warnings.catch_warnings(), stop, speech:
                 # a floating-point overflow or invalid operation means the numbers are not an
                 # answer: it ends the command as a numerical failure (exit 4), not a warning
                 warnings.filterwarnings(

@@ -12,26 +12,13 @@ from aeroharvest.cli.app import (
 )
 from aeroharvest.cli.costs import budget_option, check_work
 from aeroharvest.cli.estimates import sweep_work
+from aeroharvest.cli.settings import parse_settings
 from aeroharvest.cli.support import (
     SettingOption,
     netcdf_out,
     user_errors,
 )
 from aeroharvest.validation import ParameterError
-
-
-def _parse_settings(pairs) -> dict:
-    from aeroharvest.casefile import parse_value
-
-    out = {}
-    for pair in pairs:
-        if "=" not in pair:
-            raise ParameterError(f"--setting {pair!r}: write key=value, e.g. t_end=500")
-        key, raw = pair.split("=", 1)
-        if key.strip() in out:
-            raise ParameterError(f"--setting {key.strip()!r} is given twice: give it once")
-        out[key.strip()] = parse_value(raw.strip())
-    return out
 
 
 @click.command(name="sweep")
@@ -140,7 +127,7 @@ def sweep_command(
         # before the values exist: 10^9 points are refused here, not by the memory they take
         check_sweep_size(tuple(range_count(t) for t in texts.values()), quantity, resolved)
     vary = {key: parse_range(text, log=key in log_keys) for key, text in texts.items()}
-    settings = _parse_settings(setting_pairs)
+    settings = parse_settings(setting_pairs)
     check_work(sweep_work(resolved, quantity, settings, texts, workers))
     client = None
     if scheduler is not None:
