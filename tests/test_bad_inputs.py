@@ -154,7 +154,7 @@ def test_a_huge_file_is_not_read(tmp_path):
         (["sweep", "seed-quasi-steady", "--vary", "harvester.kappa=1e-6,2e-6", "--setting",
           "max_speed=1", "--setting", "max_speed=2", "--out", "x.nc"], ["given twice"]),
         (["sweep", "seed-quasi-steady", "--vary", "harvester.kappa=1e-6,2e-6", "--quantity",
-          "search", "--setting", "t_end=-5", "--out", "x.nc"], ["--setting t_end = -5", "> 0"]),
+          "search", "--setting", "t_end=-5", "--out", "x.nc"], ["--setting t_end=-5", "> 0"]),
         (["sweep", "seed-quasi-steady", "--vary", "harvester.kappa=1e-6,2e-6", "--scheduler",
           "nonsense", "--out", "x.nc"], ["--scheduler 'nonsense'", "tcp://HOST:PORT"]),
         (["simulate", "seed-quasi-steady", "--speed", "2", "--t-end", "1e8"],

@@ -107,7 +107,8 @@ PHRASES: dict[str, dict[str, str]] = {
         "with start='hopf'": "without --from-lco",
         "start='hopf'": "no --from-lco",
         "start from a cycle found by lco": "start from a cycle with --from-lco",
-        "until": "the bifurcation asked for",
+        "(until)": "(until, from Python)",
+        "has max_points = ": "has --max-points = ",
     },
     "march": {"march dt": "--dt"},
 }
@@ -174,8 +175,12 @@ def name_flags(message: str, flags: Mapping[str, str]) -> str:
     return message
 
 
-def speak(message: str, words: Words | None = None) -> str:
+def speak(message: str, words: Words | None = None, error: bool = False) -> str:
     """``message`` in the words of the running command (or of ``words``); unchanged outside one.
+
+    Dotted settings fields, integrator options and the command's phrases are rewritten in every
+    message; a plain argument name (``speed = -1``) only in an ``error`` about the input, where it
+    is the value the user typed (in a result, ``speed = 2.1`` is the branch's parameter).
 
     Examples
     --------
@@ -196,7 +201,8 @@ def speak(message: str, words: Words | None = None) -> str:
         return words.flag_of(match.group(1)) or match.group(0)
 
     message = _INTEGRATOR.sub(integrator, message)
-    message = name_flags(message, words.flags)
+    flags = words.flags if error else {k: v for k, v in words.flags.items() if "." in k}
+    message = name_flags(message, flags)
 
     def dotted(match: re.Match) -> str:
         if match.group(1) not in words.settings:

@@ -47,7 +47,7 @@ def user_errors(command):
                 return command(*args, **kwargs)
         except ParameterError as exc:
             words = Words.of(command.__name__)
-            message = speak(str(exc), words)
+            message = speak(str(exc), words, error=True)
             flag = words.flag_of(exc.field or "")
             if flag is not None and flag not in message:  # the field the user gave by a flag
                 message = f"{message} ({flag})"

@@ -328,16 +328,6 @@ class Continuation:
 
     # --- the march -----------------------------------------------------------------------------
 
-    def interrupt(self, signal_name: str) -> None:
-        """End the branch where it is, stopped by the signal ``signal_name``."""
-        status = BranchStatus.INTERRUPTED
-        where = "" if self.node is None else f", at {self.parameter} = {self.node.value:.8g}"
-        self.end(
-            status,
-            f"interrupted by {signal_name} after {len(self.points)} points{where}: the branch "
-            f"found until then; {status.hint}",
-        )
-
     def end(self, status: BranchStatus, message: str) -> bool:
         """End the branch with ``status``; False, for :meth:`step` to return."""
         self.status, self.message = status, message
@@ -507,17 +497,14 @@ class Continuation:
         with stop_at_safe_points() as stop:
             stop.keeping()  # the first point is found
             going = True
-            while going:
-                if stop.requested:
-                    self.interrupt(stop.signal_name)
-                    break
+            while going and not stop.requested:
                 going = self.step()
-        return BranchTrace(
-            points=tuple(self.points),
-            bifurcations=tuple(self.bifurcations),
-            status=self.status,
-            message=self.message,
-        )
+        if going and self.node is not None:  # a signal stopped it before its end
+            status, at = BranchStatus.INTERRUPTED, f"{self.parameter} = {self.node.value:.8g}"
+            self.end(status, f"interrupted by {stop.signal_name} after {len(self.points)} points"
+                     f", at {at}: the branch found until then; {status.hint}")  # fmt: skip
+        trace = (tuple(self.points), tuple(self.bifurcations), self.status, self.message)
+        return BranchTrace(*trace)
 
 
 def _checked_start(family, settings: ContinuationSettings, states, max_points, at, until):
