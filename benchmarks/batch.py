@@ -13,11 +13,12 @@ import numba
 import numpy as np
 from common import DT, Row, interleaved, log, median, ratio, verdict
 
+import aeroharvest.integrators.batch as batch_module
 from aeroharvest import AeroelasticSystem, presets
 from aeroharvest.analysis.time.response import ResponseSettings, response_batch
 from aeroharvest.analysis.time.simulate import state_bounds
 from aeroharvest.integrators import FieldStack
-from aeroharvest.integrators.batch import integrate_batch
+from aeroharvest.integrators.batch import CALL_SECONDS, integrate_batch
 from aeroharvest.model.impedance_stack import state_matrices
 
 KAPPAS = np.linspace(2e-6, 10e-6, 20)
@@ -107,4 +108,53 @@ def bench_response(batch: dict, rounds: int, rows: list[Row], notes: list[str]) 
         f"Batch grid (2d, 9): kappa 2e-6..10e-6 (20) x lam 0.1e9..2e9 (20) x U 1.5..2.5 (25), "
         f"dt={DT}, t_end={batch['t_end']:g}, window {batch['window']} steps; statuses: "
         f"{counts[0]} completed, {counts[1]} non-finite, {counts[2]} past the bound."
+    )
+
+
+def bench_calls(batch: dict, rounds: int, rows: list[Row]) -> None:
+    """2e. ``integrate_batch`` as it runs, in calls of about ``CALL_SECONDS`` (a signal stops it
+    between two), against the same runs in one call of the kernel (as before issue 18)."""
+
+    def run():
+        return integrate_batch(
+            batch["stack"],
+            batch["y0"],
+            dt=batch["dt"],
+            n_steps=batch["n_steps"],
+            window=batch["window"],
+            bound=batch["bound"],
+        )
+
+    sliced = batch_module.first_call_steps
+
+    def in_one_call():
+        batch_module.first_call_steps = lambda m, n: batch["n_steps"]
+        try:
+            return run()
+        finally:
+            batch_module.first_call_steps = sliced
+
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        log(f"2e. integrate_batch in calls / in one call, {rounds} rounds")
+        times = interleaved({"calls": run, "one": in_one_call}, rounds)
+        a, b = run(), in_one_call()
+    finally:
+        numba.set_num_threads(threads)
+    same = all(
+        np.array_equal(getattr(a, k), getattr(b, k), equal_nan=True)
+        for k in ("final_state", "max_abs", "mean_square", "status", "steps")
+    )
+    cost = ratio(times["calls"], times["one"])
+    rows.append(
+        Row(
+            f"2e. integrate_batch in calls of about {CALL_SECONDS} s (the default: a signal stops "
+            f"it between two) / in one call, the same {len(batch['speeds'])} runs of "
+            f"{batch['n_steps']} RK4 steps, 1 thread",
+            f"{cost:.3f}x ({median(times['calls']):.2f} vs {median(times['one']):.2f} s; "
+            f"same bits: {'yes' if same else 'NO'})",
+            "<= 1.02x, the same bits",
+            verdict(cost <= 1.02 and same),
+        )
     )

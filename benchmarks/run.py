@@ -136,6 +136,7 @@ def measure(sizes: Sizes, quick: bool, rows: list[Row], notes: list[str]) -> Non
         numba.set_num_threads(1)
         grid = batch.batch_grid(sizes.batch_t_end)
         batch.bench_response(grid, sizes.repeats, rows, notes)
+        batch.bench_calls(grid, sizes.repeats, rows)
         peers.bench_batch_peers(max(3, sizes.repeats // 2), rows, notes, grid, tolerances)
         del grid
         flutter.bench_flutter(sizes, rows, notes)

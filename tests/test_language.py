@@ -180,7 +180,10 @@ def test_the_march_table_shows_each_runs_status():
 
 
 def _browser_check(monkeypatch):
-    spec = importlib.util.spec_from_file_location("browser_check", ROOT / "docs/browser_check.py")
+    path = ROOT / "docs/browser_check.py"
+    if not path.exists():  # the tests run beside an installed wheel, without the docs
+        pytest.skip("docs/browser_check.py is not beside these tests")
+    spec = importlib.util.spec_from_file_location("browser_check", path)
     module = importlib.util.module_from_spec(spec)
     monkeypatch.setitem(sys.modules, spec.name, module)  # its dataclasses look it up
     spec.loader.exec_module(module)
