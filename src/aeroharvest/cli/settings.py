@@ -9,13 +9,28 @@ Python, and a mistake names the ``--setting`` the user gave.
 
 from __future__ import annotations
 
+import ast
 import dataclasses
+import importlib
 from collections.abc import Iterable, Mapping
+from pathlib import Path
 from typing import Any
 
 import click
 
 from aeroharvest.validation import ParameterError
+
+#: The settings of each quantity ``aeroharvest sweep --quantity`` evaluates, by dotted name (the
+#: sweep's help lists their keys without importing the analyses; tests/test_quick_start.py checks
+#: them against :data:`aeroharvest.sweeps.QUANTITIES`).
+SWEEP_SETTINGS = {
+    "flutter": "aeroharvest.analysis.linear.common.FlutterSettings",
+    "search": "aeroharvest.analysis.time.search.SearchSettings",
+    "lco": "aeroharvest.analysis.cycles.common.CycleSettings",
+    "response": "aeroharvest.analysis.time.response.ResponseSettings",
+}
+INTEGRATOR_SETTINGS = "aeroharvest.integrators.settings.IntegratorSettings"
+_PACKAGE_ROOT = Path(__file__).resolve().parents[2]
 
 
 def parse_settings(pairs: Iterable[str]) -> dict[str, Any]:
@@ -119,6 +134,61 @@ def apply_settings(
         raise ParameterError(f"--setting: {exc}") from None
 
 
+def declared_fields(kind_of: str) -> tuple[tuple[str, bool], ...]:
+    """``(name, default is settings)`` of each field of the dataclass ``kind_of`` (a dotted name),
+    in order, read from its module's source: a command's help names the keys of settings whose
+    module imports Numba and SciPy, and ``--help`` imports neither.
+
+    Where the source cannot be read (a package installed without it), the class is imported.
+    """
+    module, name = kind_of.rsplit(".", 1)
+    path = _PACKAGE_ROOT.joinpath(*module.split("."))
+    path = path / "__init__.py" if path.is_dir() else path.with_suffix(".py")
+    classes = []
+    if path.is_file():
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        classes = [n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == name]
+    if not classes:
+        kind = getattr(importlib.import_module(module), name)
+        return tuple((f.name, _is_settings(f.default)) for f in dataclasses.fields(kind))
+    return tuple(
+        (node.target.id, _settings_default(node.value))
+        for node in classes[0].body
+        if isinstance(node, ast.AnnAssign)
+        and isinstance(node.target, ast.Name)
+        and not ast.unparse(node.annotation).startswith(("ClassVar", "typing.ClassVar", "InitVar"))
+    )
+
+
+def _settings_default(value: ast.expr | None) -> bool:
+    """Whether a field's default, as written, is an instance of settings (``= Settings()``)."""
+    if not isinstance(value, ast.Call):
+        return False
+    called = value.func
+    name = called.id if isinstance(called, ast.Name) else getattr(called, "attr", "")
+    return name.endswith("Settings")
+
+
+def declared_setting_keys(kind_of: str) -> tuple[str, ...]:
+    """:func:`setting_keys` of the settings ``kind_of`` (a dotted name), without importing them."""
+    if kind_of == INTEGRATOR_SETTINGS:
+        return _integrator_options()
+    declared = declared_fields(kind_of)
+    names = tuple(n for n, settings in declared if n != "integrator" and not settings)
+    if "integrator" in {n for n, _ in declared}:
+        names += tuple(n for n in _integrator_options() if n not in names)
+    return names
+
+
+def declared_sweep_keys(quantity: str) -> tuple[str, ...]:
+    """The settings a sweep of ``quantity`` takes (:func:`aeroharvest.sweeps.setting_names`),
+    read without importing the sweeps."""
+    names = tuple(n for n, _ in declared_fields(SWEEP_SETTINGS[quantity]))
+    if "integrator" in names:
+        names = tuple(n for n in names if n != "integrator") + _integrator_options()
+    return names
+
+
 def setting_option(kind_of: str, keys: str = ""):
     """The ``--setting KEY=VALUE`` option of a command whose settings are ``kind_of`` (its help
     lists the keys, read from the settings class when the help is shown)."""
@@ -138,8 +208,8 @@ def setting_option(kind_of: str, keys: str = ""):
 
 
 class _SettingHelp(click.Option):
-    """``--setting`` whose help lists the keys of the command's settings (imported only for the
-    help: a command's start stays light)."""
+    """``--setting`` whose help lists the keys of the command's settings (read from their source
+    when the help is shown: neither a command's start nor its help imports the analyses)."""
 
     def __init__(self, *args, settings_path: str, excluded: str, **kwargs):
         super().__init__(*args, **kwargs)
@@ -147,11 +217,8 @@ class _SettingHelp(click.Option):
         self.excluded = set(excluded.split(","))
 
     def get_help_record(self, ctx):
-        import importlib
-
-        module, name = self.settings_path.rsplit(".", 1)
-        kind = getattr(importlib.import_module(module), name)
-        keys = [k for k in setting_keys(kind) if k not in self.excluded]
+        name = self.settings_path.rsplit(".", 1)[1]
+        keys = [k for k in declared_setting_keys(self.settings_path) if k not in self.excluded]
         self.help = (
             f"Any other setting, KEY=VALUE (TOML value), repeatable: {', '.join(keys)} "
             f"(as {name}'s fields)."

@@ -16,6 +16,7 @@ from pathlib import Path
 import click
 
 from aeroharvest.cli.language import COMMON_FLAGS, FLAGS, Words, name_flags, speak, speaking
+from aeroharvest.cli.settings import SWEEP_SETTINGS, declared_sweep_keys
 from aeroharvest.status import USER_ERROR, exit_code
 from aeroharvest.validation import ParameterError
 
@@ -268,12 +269,11 @@ def force_option(command):
 
 
 class SettingOption(click.Option):
-    """``--setting``, whose help lists every key of every quantity (read from the settings)."""
+    """``--setting``, whose help lists every key of every quantity (read from the settings' source:
+    the help imports no analysis)."""
 
     def get_help_record(self, ctx):
-        from aeroharvest.sweeps import QUANTITIES, setting_names
-
-        keys = "; ".join(f"{q}: {', '.join(setting_names(q))}" for q in QUANTITIES)
+        keys = "; ".join(f"{q}: {', '.join(declared_sweep_keys(q))}" for q in SWEEP_SETTINGS)
         self.help = (
             "A setting of the quantity, KEY=VALUE (TOML value), repeatable; e.g. t_end=500 for "
             f"search. Keys by quantity: {keys}."

@@ -12,7 +12,7 @@ from aeroharvest.cli.app import (
 )
 from aeroharvest.cli.costs import budget_option, check_work
 from aeroharvest.cli.estimates import sweep_work
-from aeroharvest.cli.settings import parse_settings
+from aeroharvest.cli.settings import SWEEP_SETTINGS, parse_settings
 from aeroharvest.cli.support import (
     SettingOption,
     netcdf_out,
@@ -41,7 +41,7 @@ from aeroharvest.validation import ParameterError
 )
 @click.option(
     "--quantity",
-    type=click.Choice(["flutter", "search", "lco", "response"]),
+    type=click.Choice(list(SWEEP_SETTINGS)),
     default="flutter",
     show_default=True,
 )

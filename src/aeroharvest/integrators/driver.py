@@ -8,7 +8,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from aeroharvest import display
 from aeroharvest.integrators import codegen, kernels
@@ -439,6 +438,8 @@ def _integrate_scipy(field, y0, *, t_end, rtol, atol, bounds, first_step, max_st
             field=field,
             derivative_samples=field(ys),
         )
+
+    from scipy.integrate import solve_ivp  # here: the compiled methods run without SciPy
 
     if np.any(~np.isfinite(y0)) or np.any(np.abs(y0) > bounds):  # as the compiled kernels do
         status = kernels.NON_FINITE if np.any(~np.isfinite(y0)) else kernels.OUT_OF_BOUNDS

@@ -25,7 +25,6 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from scipy.special import hankel2e
 
 from aeroharvest.model.aerodynamics.thin_airfoil import (
     ATTACHED_FLOW_PITCH,
@@ -43,6 +42,8 @@ _SMALL = 1e-300
 
 def _hankel_pair(k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``H0^(2)(k), H1^(2)(k)``, both scaled by ``exp(i k)`` (the ratios below do not see it)."""
+    from scipy.special import hankel2e  # here, not above: a case is built without SciPy
+
     return hankel2e(0, k), hankel2e(1, k)
 
 
