@@ -1,12 +1,15 @@
-"""What users run from the command line (rows 5, 6, 2c, 3c, 7): the cold start, the
-10,000-point sweeps and ``aeroharvest reproduce``, wall time with start-up."""
+"""What users run from the command line (rows 5, 5b, 6, 2c, 3c, 7): the cold start, the command
+line's start-up, the 10,000-point sweeps and ``aeroharvest reproduce``, wall time with start-up."""
 
 from __future__ import annotations
 
+import io
 import os
+import resource
 import shutil
 import subprocess
 import sys
+import tarfile
 import tempfile
 import time
 from pathlib import Path
@@ -34,6 +37,68 @@ def bench_cold_start(sizes, rows: list[Row]) -> None:
             "5. cold start: python -c 'import aeroharvest; aeroharvest.simulate(..., t_end=10)'",
             f"{cold:.1f} s with an empty Numba cache, {warm:.1f} s warm (median of "
             f"{sizes.warm_starts})",
+            "none set",
+            "n/a",
+        )
+    )
+
+
+#: The tree before the command line became quick (issue 19, item 2), which row 5b compares with.
+QUICK_START_BEFORE = "67560bf"
+#: What row 5b runs, ``aeroharvest ARGS``: commands that import no analysis.
+START_COMMANDS = (["--help"], ["presets"], ["show", "seed-quasi-steady"], ["flutter", "--help"])
+START_ROUNDS = 5
+
+
+def _command_cpu(source: Path, args: list[str]) -> float:
+    """CPU time (user + system, s) of ``python -m aeroharvest ARGS`` with the package of
+    ``source`` (a ``src`` folder) first on the path."""
+    env = {**os.environ, "PYTHONPATH": str(source)}
+    env.pop("AEROHARVEST_CACHE", None)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    subprocess.run(
+        [sys.executable, "-m", "aeroharvest", *args],
+        env=env,
+        cwd=tempfile.gettempdir(),
+        capture_output=True,
+        check=True,
+    )
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def bench_cli_start(rows: list[Row]) -> None:
+    """5b. The command line's start-up, CPU time of commands that import no analysis: this tree
+    against the tree at :data:`QUICK_START_BEFORE` (from git), in interleaved rounds."""
+    log(f"5b. CLI start-up: this tree vs. {QUICK_START_BEFORE}")
+    title = f"5b. CLI start-up: CPU time of `aeroharvest --help` etc., this tree vs. {QUICK_START_BEFORE}"
+    repository = Path(__file__).resolve().parents[1]
+    with tempfile.TemporaryDirectory(prefix="aeroharvest-before-") as folder:
+        archive = subprocess.run(
+            ["git", "-C", str(repository), "archive", QUICK_START_BEFORE, "src"],
+            capture_output=True,
+        )
+        if archive.returncode != 0:
+            reason = archive.stderr.decode(errors="replace").strip().splitlines()[:1]
+            rows.append(Row(title, f"no tree at {QUICK_START_BEFORE}: {reason}", "-", "skipped"))
+            return
+        with tarfile.open(fileobj=io.BytesIO(archive.stdout)) as tar:
+            tar.extractall(folder, filter="data")
+        trees = {"before": Path(folder) / "src", "now": repository / "src"}
+        measured = []
+        for args in START_COMMANDS:
+            times: dict[str, list[float]] = {name: [] for name in trees}
+            for _ in range(START_ROUNDS):
+                for name, source in trees.items():
+                    times[name].append(_command_cpu(source, args))
+            now, before = median(times["now"]), median(times["before"])
+            measured.append(
+                f"`{' '.join(args)}` {now:.2f} s vs. {before:.2f} s ({before / now:.1f}x)"
+            )
+    rows.append(
+        Row(
+            title,
+            "; ".join(measured) + f" (CPU, median of {START_ROUNDS} interleaved rounds)",
             "none set",
             "n/a",
         )

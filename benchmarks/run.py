@@ -147,6 +147,7 @@ def measure(sizes: Sizes, quick: bool, rows: list[Row], notes: list[str]) -> Non
     finally:
         numba.set_num_threads(threads)
     commands.bench_cold_start(sizes, rows)
+    commands.bench_cli_start(rows)
     if sizes.run_reproduce:  # the full mode: what users run, from the command line
         commands.bench_sweeps(rows)
     commands.bench_reproduce(sizes, rows)

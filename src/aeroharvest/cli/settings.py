@@ -169,14 +169,19 @@ def _settings_default(value: ast.expr | None) -> bool:
     return name.endswith("Settings")
 
 
+def _declared_integrator_options() -> tuple[str, ...]:
+    """:meth:`IntegratorSettings.option_names`, read without importing the integrators."""
+    return tuple(n for n, _ in declared_fields(INTEGRATOR_SETTINGS))
+
+
 def declared_setting_keys(kind_of: str) -> tuple[str, ...]:
     """:func:`setting_keys` of the settings ``kind_of`` (a dotted name), without importing them."""
     if kind_of == INTEGRATOR_SETTINGS:
-        return _integrator_options()
+        return _declared_integrator_options()
     declared = declared_fields(kind_of)
     names = tuple(n for n, settings in declared if n != "integrator" and not settings)
     if "integrator" in {n for n, _ in declared}:
-        names += tuple(n for n in _integrator_options() if n not in names)
+        names += tuple(n for n in _declared_integrator_options() if n not in names)
     return names
 
 
@@ -185,7 +190,7 @@ def declared_sweep_keys(quantity: str) -> tuple[str, ...]:
     read without importing the sweeps."""
     names = tuple(n for n, _ in declared_fields(SWEEP_SETTINGS[quantity]))
     if "integrator" in names:
-        names = tuple(n for n in names if n != "integrator") + _integrator_options()
+        names = tuple(n for n in names if n != "integrator") + _declared_integrator_options()
     return names
 
 
