@@ -77,8 +77,13 @@ def test_help_presets_and_show_import_no_heavy_module(argv):
     assert heavy == [], f"aeroharvest {' '.join(argv)} imported {heavy}"
 
 
-def test_an_analysis_without_a_figure_imports_no_matplotlib():
-    code, heavy = imported_by("flutter", "seed-quasi-steady")
+@pytest.mark.parametrize(
+    "argv",
+    [["flutter", "seed-quasi-steady"], ["lco", "seed-quasi-steady", "--speed", "2.1"]],
+    ids=" ".join,
+)
+def test_an_analysis_without_a_figure_imports_no_matplotlib(argv):
+    code, heavy = imported_by(*argv)
     assert code == 0
     assert "matplotlib" not in heavy
     assert "numba" in heavy  # the probe sees what a command imports: the analysis did run

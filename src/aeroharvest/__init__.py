@@ -90,7 +90,7 @@ def __getattr__(name: str) -> Any:
     """
     if name.startswith("__"):
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    if name not in __all__:
+    if name not in __all__ and name.isidentifier():
         try:
             return importlib.import_module(f"{__name__}.{name}")
         except ModuleNotFoundError as error:
