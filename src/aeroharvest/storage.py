@@ -121,6 +121,8 @@ def read_dataset(path: str | Path):
     import xarray as xr
 
     path = Path(path)
+    if not path.is_file():  # a FIFO or a device would block the reader for ever
+        raise ParameterError(f"{path}: not a regular file: give a result aeroharvest saved")
     if path.suffix == ".csv":
         return read_time_history_csv(path)
     try:
@@ -230,8 +232,16 @@ def _check_writable(folder: Path, where: str) -> None:
         ) from None
 
 
-def check_folder(path: str | Path, *, option: str = "--out") -> Path:
-    """Refuse an output folder that is a file or cannot be written, before any work."""
+#: The file that marks a folder as aeroharvest's (a reproduction writes it first): such a folder's
+#: files may be replaced without ``--force``.
+FOLDER_MARK = ".aeroharvest-output"
+
+
+def check_folder(
+    path: str | Path, *, option: str = "--out", force: bool = False, kind: str = "output"
+) -> Path:
+    """Refuse an output folder that is a file, cannot be written, or holds files aeroharvest did
+    not write there (without ``force``), before any work; mark it as aeroharvest's ``kind``."""
     path = Path(path)
     where = f"{option} {str(path)!r}"
     if path.exists() and not path.is_dir():
@@ -240,6 +250,16 @@ def check_folder(path: str | Path, *, option: str = "--out") -> Path:
     if not folder.is_dir():
         raise ParameterError(f"{where}: {str(folder)!r} is not a directory")
     _check_writable(folder, where)
+    if path.is_dir() and not force and not (path / FOLDER_MARK).is_file():
+        others = sorted(p.name for p in path.iterdir())
+        if others:  # a folder of the user's: its files are not replaced behind their back
+            raise ParameterError(
+                f"{where} holds files aeroharvest did not write there ({', '.join(others[:3])}"
+                f"{', ...' if len(others) > 3 else ''}): give a new or empty folder, or add "
+                f"--force to replace the files of the same names"
+            )
+    path.mkdir(parents=True, exist_ok=True)
+    (path / FOLDER_MARK).write_text(f"{kind}\n", encoding="utf-8")
     return path
 
 
@@ -301,7 +321,13 @@ class StoreLock:
                 break
             os.close(fd)  # the previous holder removed the file meanwhile: lock the new one
         previous = self._holder(fd)
-        if previous != "an unknown process" or os.fstat(fd).st_size:
+        if previous == "an unknown process" and os.fstat(fd).st_size:
+            os.close(fd)  # a file of the user's that happens to have the lock's name: kept
+            raise ParameterError(
+                f"{self.path} exists and is not a lock aeroharvest wrote: move it away, or "
+                f"choose another output"
+            )
+        if previous != "an unknown process":
             self.notify(
                 f"{self.path} was left by {previous}, which no longer runs: taking the lock over"
             )

@@ -71,6 +71,10 @@ def check_real(field: str, value: object) -> float:
     return number
 
 
+#: The largest whole number a setting may be (2^53, the last one a double holds exactly).
+MAX_WHOLE = 2**53
+
+
 def check_range(
     field: str,
     value: object,
@@ -86,6 +90,14 @@ def check_range(
     ``above``/``below`` are strict bounds, ``at_least``/``at_most`` inclusive ones.
     """
     number = check_real(field, value)
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > MAX_WHOLE:
+        # a count no computation reaches, and more than the compiled code's 64-bit integers hold
+        raise ParameterError(
+            f"{field} = {value!r} is too large: a whole number up to 2^53 ({MAX_WHOLE:.3g})",
+            field=field,
+            value=value,
+            allowed=f"<= {MAX_WHOLE}",
+        )
     bounds = []
     ok = True
     if above is not None:
@@ -110,6 +122,25 @@ def check_range(
             allowed=allowed,
         )
     return number
+
+
+def check_whole(field: str, value: object, at_least: int = 1) -> int:
+    """Return ``value`` after checking it is a whole number from ``at_least`` to 2^53."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < at_least:
+        raise ParameterError(
+            f"{field} = {value!r} is out of range: a whole number >= {at_least}",
+            field=field,
+            value=value,
+            allowed=f"a whole number >= {at_least}",
+        )
+    if value > MAX_WHOLE:
+        raise ParameterError(
+            f"{field} = {value!r} is too large: a whole number up to 2^53 ({MAX_WHOLE:.3g})",
+            field=field,
+            value=value,
+            allowed=f"<= {MAX_WHOLE}",
+        )
+    return value
 
 
 def check_bool(field: str, value: object) -> bool:

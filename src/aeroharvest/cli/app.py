@@ -62,13 +62,15 @@ def echo_json(data: dict) -> None:
     click.echo(json.dumps(spoken(data), indent=2, default=float))
 
 
-def comma_values(text: str | None) -> list[float]:
+def comma_values(text: str | None, option: str = "") -> list[float]:
+    """``a,b,c`` as numbers (``option`` names the flag in a mistake's message)."""
     if not text:
         return []
     try:
         return [float(v) for v in text.split(",")]
     except ValueError:
-        raise ParameterError(f"{text!r}: give comma-separated numbers, e.g. 2.1,2.2") from None
+        given = f"{option} {text!r}".strip()
+        raise ParameterError(f"{given}: give comma-separated numbers, e.g. 2.1,2.2") from None
 
 
 def low_high(text: str, option: str) -> tuple[float, float]:

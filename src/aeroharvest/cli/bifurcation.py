@@ -99,8 +99,8 @@ def hopf(
     bounds = None if search_range is None else low_high(search_range, "--range")
     if bounds is not None:
         _check_values(resolved, parameter, bounds, "--range", speed)
-    check_work(hopf_work())
     settings = apply_settings(FlutterSettings(), setting_pairs, HOPF_OWN)
+    check_work(hopf_work(settings if parameter == "speed" else None))
     result = find(resolved, parameter, speed=speed, range=bounds, settings=settings)
     if as_json:
         echo_json(result.to_dict())
@@ -142,7 +142,10 @@ def hopf(
     help="Start from the cycle lco finds at SPEED (default: the Hopf point).",
 )
 @click.option(
-    "--hopf-range", default=None, metavar="LOW:HIGH", help="Hopf search range of a case key."
+    "--hopf-range",
+    default=None,
+    metavar="LOW:HIGH",
+    help="Where to look for the Hopf point the branch starts from (of the speed or the key).",
 )
 @click.option(
     "--out",
@@ -187,7 +190,7 @@ def branch(
     resolved = resolve_case(case, assignments, no_harvester)
     out = netcdf_out(out)
     check_out(out, "branch", force)
-    at_values = comma_values(at)
+    at_values = comma_values(at, "--at")
     bounds = None if hopf_range is None else low_high(hopf_range, "--hopf-range")
     if speed is not None:
         check_speed("--speed", speed)

@@ -68,6 +68,8 @@ def plot(file, out, over, force) -> None:
     from aeroharvest.plotting import plot_dataset
     from aeroharvest.storage import read_dataset
 
+    if out is not None and out.name and not out.suffix:  # the figure's format from its suffix
+        out = out.with_name(out.name + ".png")
     target = out or file.with_suffix(".png")
     if target.resolve() == file.resolve():
         raise ParameterError(f"--out {str(target)!r} is the file to draw: choose another")
@@ -94,9 +96,15 @@ def plot(file, out, over, force) -> None:
 )
 @click.option("--quick", is_flag=True, help="Coarse grids (a smoke test of the whole pipeline).")
 @click.option("--workers", type=int, default=None, help="Processes (default: all cores).")
+@click.option(
+    "--force",
+    is_flag=True,
+    help="Write into a folder that holds files a reproduction did not write (replacing those of "
+    "the same names).",
+)
 @budget_option
 @user_errors
-def reproduce(out, quick, workers) -> None:
+def reproduce(out, quick, workers, force) -> None:
     """Reproduce the paper: figures 2-17, their data (NetCDF) and report.md / report.html."""
     import time
 
@@ -109,7 +117,7 @@ def reproduce(out, quick, workers) -> None:
             f"--workers = {workers!r} is out of range: a whole number from 1 to 256"
         )
     check_work(reproduce_work(quick, workers))
-    check_folder(out)
+    check_folder(out, force=force, kind="reproduction")
     started = time.perf_counter()
     report = run_reproduction(out, ReproduceSettings(quick=quick, workers=workers))
     click.echo(

@@ -53,7 +53,8 @@ SECONDS = {
     "eigenvalues": 5e-5,  # the eigenvalues of A(U) at one speed (64-107 us)
     "flutter": 1e-3,  # a linear flutter speed: the scan and its refinement (1-2 ms)
     "Hopf point": 3e-3,  # a Hopf point with its first Lyapunov coefficient (3.1-3.5 ms)
-    "continuation point": 1.5e-3,  # a branch point of a 5-state case (1.6 ms; ~ states^2)
+    "continuation point": 1.5e-3,
+    "settling chunk": 2e-5,  # lco's call of the integrator and peak check per chunk, steps aside  # a branch point of a 5-state case (1.6 ms; ~ states^2)
 }
 #: Seconds of one core of ``reproduce``, by ``--quick`` (measured: 13 s wall on 2 cores).
 REPRODUCE_SECONDS = {True: 5.0, False: 25.0}
@@ -146,6 +147,10 @@ class History:
     why: str = ""
 
 
+#: An estimate beyond which no ``--budget`` is offered (a century of one core).
+NO_BUDGET_ALLOWS = 100 * 365.25 * 86400.0
+
+
 @dataclass(frozen=True)
 class Work:
     """A command's computing, estimated before it starts.
@@ -188,8 +193,12 @@ def check_work(work: Work | None) -> None:
     wall = work.wall
     cores = f" on {work.cores} cores" if work.cores > 1 else ""
     about = f"about {format_duration(wall)} of computing{cores}"
-    if math.isinf(wall):
-        raise ParameterError(f"{work.inputs} asks for {work.counted}, without end: {work.helps}")
+    if math.isinf(wall) or wall > NO_BUDGET_ALLOWS:
+        raise ParameterError(
+            f"{work.inputs} asks for {work.counted}, "
+            + ("without end" if math.isinf(wall) else f"{about}, more than a century")
+            + f": {work.helps}"
+        )
     if not wall <= budget:
         raise ParameterError(
             f"{work.inputs} asks for {work.counted}, {about}, more than the budget of "

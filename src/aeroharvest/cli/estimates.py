@@ -59,7 +59,10 @@ _SHOOTING = 12 * 3
 
 def _lco_seconds(case: Any, rate: Rate, settings: Any) -> float:
     shooting = _SHOOTING * settings.steps_per_cycle * (len(case.state_labels) + 1)
-    return rate.seconds(rate.steps(settings.max_time)) + shooting * SECONDS["rk4 step"]
+    chunks = settings.max_time / settings.chunk  # each at least one step and one call
+    steps = max(rate.steps(settings.max_time), chunks)
+    calls = chunks * SECONDS["settling chunk"]
+    return rate.seconds(steps) + shooting * SECONDS["rk4 step"] + calls
 
 
 def lco_work(case: Any, speed: float, settings: Any) -> Work:
@@ -78,8 +81,10 @@ def lco_work(case: Any, speed: float, settings: Any) -> Work:
     steps = rate.steps(settings.max_time)
     return Work(
         _lco_seconds(case, rate, settings),
-        f"up to {count(steps)} {rate.unit} of settling{rate.noted}",
-        f"--max-time {settings.max_time:g}",
+        f"up to {count(steps)} {rate.unit} of settling{rate.noted}"
+        + (f" in {count(settings.max_time / settings.chunk)} chunks" if settings.chunk < 1 else ""),
+        f"--max-time {settings.max_time:g}"
+        + (f" by --setting chunk={settings.chunk:g}" if settings.chunk < 1 else ""),
         "lower --max-time" + (" or raise --dt" if rk4 else ", or use --method dop853") + rate.stiff,
         histories=(chunk,),
     )
@@ -206,18 +211,28 @@ def eigenvalues_work(speeds: int) -> Work:
 def flutter_work(settings: Any) -> Work:
     """``flutter``: the scan of its grid (a few hundred speeds: it is geometric) and the
     refinement."""
-    grid = len(settings.grid())
+    grid = settings.grid_size()  # not made: a tiny --setting step would fill the memory
     return Work(
         SECONDS["flutter"] * max(1.0, grid / 300.0),
         f"a scan of {count(grid)} speeds",
-        f"--max-speed {settings.max_speed:g}",
-        "lower --max-speed",
+        f"--max-speed {settings.max_speed:g}"
+        + (
+            f" by --setting step={settings.step:g}"
+            if settings.step != type(settings)().step
+            else ""
+        ),
+        "lower --max-speed or raise --setting step",
     )
 
 
-def hopf_work() -> Work:
-    """``hopf``: one Hopf point."""
-    return Work(SECONDS["Hopf point"], "one Hopf point", "hopf", "")  # (never refused)
+def hopf_work(settings: Any = None) -> Work:
+    """``hopf``: one Hopf point (in the speed: after the flutter scan of ``settings``)."""
+    if settings is not None and settings.grid_size() > 300:
+        scan = flutter_work(settings)
+        return Work(
+            SECONDS["Hopf point"] + scan.seconds, scan.counted, "--setting step", "raise it"
+        )
+    return Work(SECONDS["Hopf point"], "one Hopf point", "hopf", "")
 
 
 def sweep_point_seconds(quantity: str, case: Any, settings: Any, speed: float | None) -> float:

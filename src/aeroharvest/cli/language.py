@@ -65,6 +65,9 @@ FLAGS: dict[str, dict[str, str]] = {
         "range": "--hopf-range",
         "hopf_range": "--hopf-range",
         "parameter": "--param",
+        # the Hopf point the branch starts from is searched in --hopf-range
+        "flutter.max_speed": "the high end of --hopf-range",
+        "flutter.min_speed": "the low end of --hopf-range",
     },
     "hopf": {
         "speed": "--speed",
@@ -104,6 +107,8 @@ SETTINGS: dict[str, tuple[str, ...]] = {
 #: Per command: Python phrases of the analyses' messages and the command line's words for them.
 PHRASES: dict[str, dict[str, str]] = {
     "branch": {
+        "start = 'hopf': no Hopf point: ": "no Hopf point to start the branch from: ",
+        "start = 'hopf': ": "",
         "with start='hopf'": "without --from-lco",
         "start='hopf'": "no --from-lco",
         "start from a cycle found by lco": "start from a cycle with --from-lco",

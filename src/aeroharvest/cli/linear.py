@@ -122,7 +122,7 @@ def eigenvalues(case, assignments, no_harvester, speeds, out, force, as_json) ->
     )
     check_work(eigenvalues_work(count))
     check_out(out, "eigenvalues", force)
-    values = parse_range(speeds)
+    values = parse_range(speeds, option="--speeds")
     for value in values:
         check_speed("speed", float(value))
     result = eigenvalue_sweep(resolved, values)

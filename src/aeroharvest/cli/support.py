@@ -215,7 +215,14 @@ def show_log_on_stderr() -> None:
 
 
 class Commands(click.Group):
-    """Click's usage errors (a bad option or value) as one line on stderr, exit code 2."""
+    """Click's usage errors (a bad option or value) as one line on stderr, exit code 2; an option
+    that takes one value given twice is such an error (Click would keep the last silently)."""
+
+    def resolve_command(self, ctx, args):
+        name, command, rest = super().resolve_command(ctx, args)
+        if command is not None:
+            given_twice(command, rest)
+        return name, command, rest
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
         if not standalone_mode:
@@ -232,7 +239,36 @@ class Commands(click.Group):
         except click.exceptions.Abort:
             click.echo("aborted", err=True)
             sys.exit(130)
+        except KeyboardInterrupt:  # Ctrl-C before a command took the signals (while it starts)
+            click.echo("stopped: interrupted (Ctrl-C) before any work", err=True)
+            sys.exit(130)
+        except SystemExit as exc:
+            if exc.code == 1 and type(sys.stdout).__name__.endswith("PacifyFlushWrapper"):
+                # `aeroharvest flutter CASE | head -1`: the reader has gone (click says 1, an
+                # internal error here); the shell's code for a closed pipe, as other tools
+                sys.exit(128 + signal.SIGPIPE)
+            raise
         sys.exit(0)
+
+
+def given_twice(command: click.Command, args: list[str]) -> None:
+    """Refuse an option of ``command`` that takes one value and is given more than once."""
+    single = {
+        name: option.opts[0]
+        for option in command.params
+        if isinstance(option, click.Option) and not option.multiple and not option.is_flag
+        for name in (*option.opts, *option.secondary_opts)
+    }
+    seen: dict[str, int] = {}
+    for token in args:
+        if token == "--":
+            break
+        flag = single.get(token.split("=", 1)[0])
+        if flag is not None:
+            seen[flag] = seen.get(flag, 0) + 1
+    twice = [flag for flag, times in seen.items() if times > 1]
+    if twice:
+        raise click.UsageError(f"{twice[0]} is given {seen[twice[0]]} times: give it once")
 
 
 def check_out(out: Path | None, kind: str, force: bool) -> None:
@@ -252,6 +288,8 @@ def netcdf_out(out: Path | None, *also: str) -> Path | None:
     (and ``also``) is refused."""
     if out is None:
         return None
+    if not out.name or out.name in (".", ".."):  # --out '' (the current folder) or a folder
+        raise ParameterError(f"--out {str(out)!r}: give a file name, e.g. result.nc")
     if not out.suffix:
         return out.with_name(out.name + ".nc")
     if out.suffix not in (".nc", *also):

@@ -126,7 +126,10 @@ def sweep_command(
     if quantity is not None and all(range_count(t) > 0 for t in texts.values()):
         # before the values exist: 10^9 points are refused here, not by the memory they take
         check_sweep_size(tuple(range_count(t) for t in texts.values()), quantity, resolved)
-    vary = {key: parse_range(text, log=key in log_keys) for key, text in texts.items()}
+    vary = {
+        key: parse_range(text, log=key in log_keys, option=f"--vary {key}=")
+        for key, text in texts.items()
+    }
     settings = parse_settings(setting_pairs)
     check_work(sweep_work(resolved, quantity, settings, texts, workers))
     client = None

@@ -339,7 +339,7 @@ def march(
     settings = apply_settings(settings, setting_pairs, own)
     resolved = resolve_case(case, assignments, no_harvester)
     check_work(march_work(resolved, speeds, settings))  # before the speeds exist
-    values = parse_range(speeds)
+    values = parse_range(speeds, option="--speeds")
     for value in values:
         check_speed("--speeds", float(value))
     out = netcdf_out(out)

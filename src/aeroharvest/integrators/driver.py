@@ -20,7 +20,7 @@ from aeroharvest.integrators.settings import (
 from aeroharvest.integrators.step_stability import check_adaptive, check_fixed_step
 from aeroharvest.integrators.tableaus import TABLEAUS
 from aeroharvest.integrators.vector_field import VectorField
-from aeroharvest.validation import ParameterError, check_range
+from aeroharvest.validation import ParameterError, check_range, check_whole
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -258,8 +258,7 @@ def integrate(
     bounds = _bound_vector(field.size, bound)
     if settings.method == "rk4":
         every = 1 if save_every is None else save_every
-        if isinstance(every, bool) or not isinstance(every, int | np.integer) or every < 1:
-            raise ParameterError(f"save_every = {save_every!r}: a whole number >= 1 is required")
+        check_whole("save_every", int(every) if isinstance(every, np.integer) else every)
         dt = given(settings.dt, "dt")
         n_steps = steps_for(t_end, dt)
         check_fixed_step(TABLEAUS["rk4"], field.matrix, dt)

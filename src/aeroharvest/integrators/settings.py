@@ -10,7 +10,13 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields
 from typing import TypeVar
 
-from aeroharvest.validation import ParameterError, check_bool, check_choice, check_range
+from aeroharvest.validation import (
+    ParameterError,
+    check_bool,
+    check_choice,
+    check_range,
+    check_whole,
+)
 
 #: Fixed-step methods, then adaptive ones (compiled), then SciPy's reference.
 FIXED_STEP = ("rk4",)
@@ -138,11 +144,7 @@ class IntegratorSettings:
             set_(self, "max_step", check_range("max_step", self.max_step, above=0.0))
         if self.method in ADAPTIVE:
             value = DEFAULT_MAX_STEPS if self.max_steps is None else self.max_steps
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ParameterError(
-                    f"max_steps = {self.max_steps!r} is out of range: a whole number >= 1"
-                )
-            set_(self, "max_steps", value)
+            set_(self, "max_steps", check_whole("max_steps", value))
         else:
             refuse("max_steps", f"the compiled adaptive methods ({', '.join(ADAPTIVE)})")
 

@@ -243,18 +243,22 @@ def range_count(text: str) -> int:
     return text.count(",") + 1
 
 
-def parse_range(text: str, *, log: bool = False) -> np.ndarray:
-    """``start:stop:count`` (inclusive, linear or logarithmic) or ``a,b,c`` as values."""
+def parse_range(text: str, *, log: bool = False, option: str = "") -> np.ndarray:
+    """``start:stop:count`` (inclusive, linear or logarithmic) or ``a,b,c`` as values
+    (``option`` names where ``text`` was given, in a mistake's message: ``--speeds``)."""
+    given = f"{option}{text}" if option.endswith("=") else f"{option} {text!r}".strip()
     try:
         if ":" in text:
             start, stop, count = text.split(":")
             n = int(count)
             if n < 1:
                 raise ValueError
+            if not (np.isfinite(float(start)) and np.isfinite(float(stop))):
+                raise ParameterError(f"{given}: start and stop must be finite numbers")
             if log:
                 if not (float(start) > 0 and float(stop) > 0):
                     raise ParameterError(
-                        f"{text!r}: logarithmic spacing (--log) needs start and stop > 0"
+                        f"{given}: logarithmic spacing (--log) needs start and stop > 0"
                     )
                 return np.geomspace(float(start), float(stop), n)
             return np.linspace(float(start), float(stop), n)
@@ -263,5 +267,5 @@ def parse_range(text: str, *, log: bool = False) -> np.ndarray:
         raise
     except ValueError:
         raise ParameterError(
-            f"{text!r} is not start:stop:count or a comma-separated list of numbers"
+            f"{given} is not start:stop:count (count >= 1) or a comma-separated list of numbers"
         ) from None

@@ -123,6 +123,17 @@ class SweepStore:
             raise ParameterError(f"{folder} exists and is not a directory: remove it")
         if folder.exists():
             stored, why = self._read_manifest()
+            foreign = sorted(
+                p.name
+                for p in folder.iterdir()
+                if not (p.is_file() and (p.name == "manifest.json" or _store_file(p.name)))
+            )
+            if stored is None and foreign and not self.force:  # not a store: a folder of the user's
+                raise ParameterError(
+                    f"{folder} exists and holds what no sweep wrote ({', '.join(foreign[:3])}"
+                    f"{', ...' if len(foreign) > 3 else ''}): move it away, choose another --out, "
+                    f"or add --force to discard it"
+                )
             if stored is None:
                 others = self._batch_fingerprints() - {self.fingerprint}
                 if others:
@@ -212,6 +223,14 @@ class SweepStore:
         """The sweep's result is written: remove the partial store."""
         if self.directory is not None and self.directory.exists():
             shutil.rmtree(self.directory)
+
+
+def _store_file(name: str) -> bool:
+    """Whether a file of a partial store's folder is one a sweep writes (a batch, or a batch or
+    manifest being written)."""
+    return (name.startswith("batch-") and name.endswith(".nc")) or (
+        name.startswith(".") and name.endswith(".part")
+    )
 
 
 def _reason(exc: BaseException) -> str:

@@ -16,7 +16,7 @@ from aeroharvest.integrators.tableaus import TABLEAUS
 from aeroharvest.model import Case
 from aeroharvest.results import Outcome
 from aeroharvest.status import BranchStatus
-from aeroharvest.validation import ParameterError, check_choice, check_range
+from aeroharvest.validation import check_choice, check_range, check_whole
 
 #: Every status of a branch: why it ended.
 STATUSES = tuple(BranchStatus)
@@ -88,9 +88,7 @@ class ContinuationSettings:
         if self.parameter_scale is not None:
             check_range("continuation.parameter_scale", self.parameter_scale, above=0.0)
         for name in ("segments", "steps_per_segment", "max_iterations", "steps_per_cycle"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ParameterError(f"continuation.{name} = {value!r}: a whole number >= 1")
+            check_whole(f"continuation.{name}", getattr(self, name))
         check_choice("continuation.tableau", self.tableau, tuple(TABLEAUS))
         check_range("continuation.step", self.step, above=0.0)
         check_range("continuation.min_step", self.min_step, above=0.0, below=self.step)

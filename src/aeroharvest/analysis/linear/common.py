@@ -89,6 +89,14 @@ class FlutterSettings:
         grid = np.unique(np.concatenate([low, high[high < self.max_speed], [self.max_speed]]))
         return grid
 
+    def grid_size(self) -> float:
+        """How many speeds :meth:`grid` has, at most, counted without making it (a cost estimate
+        for a tiny ``step``)."""
+        low = max(0.0, np.ceil((min(1.0, self.max_speed) - self.min_speed) / (2 * self.step)))
+        start = max(1.0, self.min_speed)
+        high = max(np.ceil(np.log(self.max_speed / start) / np.log1p(self.step)) + 1, 1.0)
+        return float(low + high + 1)
+
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class LinearFlutter(Outcome):

@@ -250,7 +250,7 @@ def march(case: Case, speeds, settings: MarchSettings | None = None, progress=No
     if speeds.ndim != 1 or speeds.size < 2 or not np.all(np.isfinite(speeds)):
         raise ParameterError("speeds must be at least two finite values")
     if np.any(speeds < 0) or np.any(np.diff(speeds) <= 0):
-        raise ParameterError("speeds must be >= 0 and increasing")
+        raise ParameterError("speeds must be >= 0 and increasing", field="speeds")
     system = AeroelasticSystem(case)
     index = system.index("h")
     alpha = system.index("alpha")

@@ -452,7 +452,10 @@ def search_steps(settings: SearchSettings) -> Generator[float, Evaluation, tuple
             f"the criterion never held up to search.max_speed = {settings.max_speed:g}",
         )
     while high.speed - low.speed > settings.speed_tol:
-        mid = yield 0.5 * (low.speed + high.speed)
+        middle = 0.5 * (low.speed + high.speed)
+        if not low.speed < middle < high.speed:  # a speed_tol below the speeds' resolution
+            break
+        mid = yield middle
         if mid.objective <= 0:
             high = mid
         else:

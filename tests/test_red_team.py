@@ -1,0 +1,196 @@
+"""The findings of the new-user campaign on a fresh clone (issue 18, "Done when"), each a test that
+failed before its fix: no user file deleted or replaced, no traceback, no hang, no silent
+acceptance of an impossible request, and messages that name the flag."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from click.testing import CliRunner
+
+from aeroharvest.analysis.time.search import SearchSettings, search_steps
+from aeroharvest.cli import main
+
+BIG = "99999999999999999999"
+
+
+def run(*args):
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def assert_refused(result, *words):
+    assert result.exit_code == 2, result.output
+    line = result.output.strip()
+    assert line.startswith("error:") and "\n" not in line and "Traceback" not in line, line
+    for word in words:
+        assert word in line, (word, line)
+
+
+# --- data loss ---------------------------------------------------------------------------------
+
+
+def test_a_folder_of_the_users_named_like_a_partial_store_is_kept(tmp_path):
+    folder = tmp_path / "x.nc.partial"
+    (folder / "sub").mkdir(parents=True)
+    (folder / "thesis.tex").write_text("chapter 1")
+    args = ["sweep", "seed-quasi-steady", "--vary", "harvester.kappa=1e-6:1e-5:3",
+            "--quantity", "flutter", "--out", tmp_path / "x.nc"]  # fmt: skip
+    assert_refused(run(*args), "holds what no sweep wrote", "thesis.tex", "--force")
+    assert (folder / "thesis.tex").read_text() == "chapter 1" and (folder / "sub").is_dir()
+    assert not (tmp_path / "x.nc").exists()
+
+
+def test_a_file_of_the_users_named_like_the_lock_is_kept(tmp_path):
+    lock = tmp_path / "lk.nc.lock"
+    lock.write_text("notes")
+    args = ["sweep", "seed-quasi-steady", "--vary", "harvester.kappa=1e-6:1e-5:3",
+            "--quantity", "flutter", "--out", tmp_path / "lk.nc"]  # fmt: skip
+    assert_refused(run(*args), "not a lock aeroharvest wrote")
+    assert lock.read_text() == "notes"
+
+
+def test_reproduce_does_not_replace_the_files_of_a_folder_it_did_not_write(tmp_path):
+    folder = tmp_path / "repdir"
+    folder.mkdir()
+    (folder / "report.md").write_text("my report")
+    assert_refused(run("reproduce", "--quick", "--out", folder), "--force", "report.md")
+    assert (folder / "report.md").read_text() == "my report"
+    assert sorted(p.name for p in folder.iterdir()) == ["report.md"]
+
+
+# --- tracebacks --------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("command", ["simulate", "lco", "eigenvalues", "branch", "march"])
+def test_an_empty_out_is_refused(command):
+    extra = {"simulate": ["--speed", "1", "--t-end", "5"], "lco": ["--speed", "2.1"],
+             "eigenvalues": [], "branch": ["--to", "2.1"], "march": ["--speeds", "2:2.1:2"]}  # fmt: skip
+    assert_refused(run(command, "seed-quasi-steady", *extra[command], "--out", ""), "file name")
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["simulate", "--speed", "1", "--t-end", "5", "--save-every", BIG],
+        ["lco", "--speed", "2.1", "--setting", f"max_steps={BIG}"],
+        ["lco", "--speed", "2.1", "--setting", f"steps_per_cycle={BIG}"],
+        ["branch", "--to", "2.1", "--setting", f"steps_per_segment={BIG}"],
+        [
+            "march",
+            "--speeds",
+            "2:2.1:2",
+            "--setting",
+            "method=rkf45",
+            "--setting",
+            f"max_steps={BIG}",
+        ],
+    ],  # fmt: skip
+    ids=["save-every", "max_steps", "steps_per_cycle", "steps_per_segment", "march max_steps"],
+)
+def test_a_whole_number_too_large_for_the_kernels_is_refused(args):
+    assert_refused(run(args[0], "seed-quasi-steady", *args[1:]), "too large", "2^53")
+
+
+@pytest.mark.parametrize("command", ["flutter", "hopf"])
+@pytest.mark.parametrize("step", ["1e-300", "1e-9"])
+def test_a_tiny_scan_step_is_refused_before_any_work(command, step):
+    # was a traceback (1e-300) or "out of memory" after 8 s (1e-9)
+    result = run(command, "seed-quasi-steady", "--setting", f"step={step}")
+    assert_refused(result, "--setting step", "speeds")
+
+
+def test_a_closed_pipe_ends_like_other_tools():
+    # `aeroharvest flutter CASE | head -1` exited 1, the code of an internal error
+    proc = subprocess.Popen([sys.executable, "-m", "aeroharvest", "flutter", "seed-quasi-steady"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
+    proc.stdout.close()
+    with proc.stderr:
+        stderr = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 141, stderr
+    assert "Traceback" not in stderr
+
+
+# --- hangs and impossible requests -------------------------------------------------------------
+
+
+def test_a_bisection_below_the_speeds_resolution_ends():
+    settings = SearchSettings(start_speed=1.0, speed_step=0.5, max_speed=3.0, speed_tol=1e-300)
+    steps = search_steps(settings)
+
+    class Run:  # the criterion holds from 1.8 on: the grid brackets it in [1.5, 2.0]
+        def __init__(self, speed):
+            self.speed = speed
+            self.objective = -1.0 if speed >= 1.8 else 1.0
+            self.difference = 1.0
+
+    speed, runs = next(steps), 0
+    try:
+        while runs < 10_000:
+            speed = steps.send(Run(speed))
+            runs += 1
+    except StopIteration:
+        pass
+    assert runs < 200  # the grid and 53 halvings at most, not for ever
+
+
+def test_an_lco_of_tiny_chunks_is_refused_before_any_work():
+    result = run("lco", "seed-quasi-steady", "--speed", "2.1", "--setting", "chunk=1e-300")
+    assert_refused(result, "chunk", "chunks")
+
+
+def test_a_fifo_to_plot_is_refused(tmp_path):
+    fifo = tmp_path / "fifo.nc"
+    os.mkfifo(fifo)
+    assert_refused(run("plot", fifo), "not a regular file")
+
+
+def test_an_option_of_one_value_given_twice_is_refused():
+    assert_refused(run("lco", "seed-quasi-steady", "--speed", "2.1", "--speed", "2.2"),
+                   "--speed is given 2 times")  # fmt: skip
+    assert_refused(run("flutter", "seed-quasi-steady", "--max-speed=3", "--max-speed", "4"),
+                   "--max-speed is given 2 times")  # fmt: skip
+    assert_refused(run("boundary", "seed-quasi-steady", "--param", "harvester.kappa=1e-6:2e-6",
+                       "--param", "structure.beta=1:2"), "--param is given 2 times")  # fmt: skip
+
+
+def test_infinite_speeds_are_an_input_mistake():
+    # was exit 4, "numerical failure"
+    assert_refused(run("eigenvalues", "seed-quasi-steady", "--speeds", "inf:inf:2"), "finite")
+
+
+# --- messages that name the flag ---------------------------------------------------------------
+
+
+def test_range_mistakes_name_their_flag():
+    assert_refused(run("march", "seed-quasi-steady", "--speeds", "1:3:0"), "--speeds '1:3:0'")
+    assert_refused(run("march", "seed-quasi-steady", "--speeds", "2,1"), "--speeds")
+    assert_refused(run("branch", "seed-quasi-steady", "--to", "2.1", "--at", ",,"), "--at ',,'")
+    assert_refused(run("sweep", "seed-quasi-steady", "--vary", "harvester.kappa=1:3:x",
+                       "--quantity", "flutter", "--out", "x.nc"),
+                   "--vary harvester.kappa=1:3:x")  # fmt: skip
+
+
+def test_a_branch_without_its_hopf_point_speaks_of_its_flags():
+    result = run("branch", "lee-price-wong-pitch-cubic", "--to", "33", "--hopf-range", "1:5")
+    assert_refused(result, "no Hopf point to start the branch from", "--hopf-range")
+    assert "start = " not in result.output and "flutter." not in result.output
+
+
+def test_a_plot_without_a_suffix_is_a_png(tmp_path):
+    history = tmp_path / "e1.nc"
+    assert run("simulate", "seed-quasi-steady", "--speed", "2.1", "--t-end", "20", "--out",
+               history).exit_code == 0  # fmt: skip
+    result = run("plot", history, "--out", tmp_path / "e1")
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "e1.png").read_bytes().startswith(b"\x89PNG")
+
+
+def test_the_json_of_a_refused_command_is_not_half_printed():
+    # a mistake is found before any output: stdout stays empty, so a script's JSON parse fails
+    # loudly rather than on half a document
+    result = run("flutter", "seed-quasi-steady", "--json", "--max-speed", "-1")
+    assert result.exit_code == 2 and result.stdout == ""
+    with pytest.raises(json.JSONDecodeError):
+        json.loads(result.stdout)
