@@ -194,3 +194,23 @@ def test_the_json_of_a_refused_command_is_not_half_printed():
     assert result.exit_code == 2 and result.stdout == ""
     with pytest.raises(json.JSONDecodeError):
         json.loads(result.stdout)
+
+
+def test_a_signal_while_the_result_is_written_is_not_exit_zero(capsys):
+    # a branch whose JSON blocked on a full pipe, stopped by SIGTERM meanwhile, exited 0 with half
+    # its output: the signal is noted by the safe point, and the command must still say so
+    import signal
+
+    from aeroharvest.cli.support import _with_late_signals
+    from aeroharvest.processes import stop_at_safe_points
+
+    def printing():
+        os.kill(os.getpid(), signal.SIGTERM)  # noted, not acted on: the analysis has its points
+        print("{ half a document")
+
+    with stop_at_safe_points((signal.SIGINT, signal.SIGTERM), at_once=signal.SIG_DFL) as stop:
+        stop.keeping()
+        with pytest.raises(SystemExit) as ended:
+            _with_late_signals(printing, (), {})
+    assert ended.value.code == 128 + signal.SIGTERM
+    assert "stopped by SIGTERM while the result was written" in capsys.readouterr().err

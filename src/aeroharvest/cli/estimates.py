@@ -188,11 +188,13 @@ def branch_work(case: Any, max_points: int, from_lco: float | None = None) -> Wo
 
 def boundary_work(case: Any, points: int, folds: bool) -> Work:
     """``boundary``: a Hopf point per value (and, with ``--folds``, a branch of up to 80 points to
-    its fold)."""
-    per_point = SECONDS["Hopf point"] + (80 * continuation_point_seconds(case) if folds else 0.0)
+    the fold of each subcritical one: priced at 8 points, as the criticality is not known before,
+    since the estimate stays on the low side; a supercritical value has no branch)."""
+    per_point = SECONDS["Hopf point"] + (8 * continuation_point_seconds(case) if folds else 0.0)
     return Work(
         points * per_point,
-        f"{count(points)} Hopf points" + (", each with a branch to its fold" if folds else ""),
+        f"{count(points)} Hopf points"
+        + (", with a branch to the fold of each subcritical one" if folds else ""),
         f"--points {points}",
         "give fewer --points",
     )

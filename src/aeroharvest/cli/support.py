@@ -45,7 +45,7 @@ def user_errors(command):
                 warnings.filterwarnings(
                     "error", message=".* encountered in", category=RuntimeWarning
                 )
-                return command(*args, **kwargs)
+                return _with_late_signals(command, args, kwargs)
         except ParameterError as exc:
             words = Words.of(command.__name__)
             message = speak(str(exc), words, error=True)
@@ -86,6 +86,31 @@ def user_errors(command):
             )
 
     return wrapper
+
+
+def _with_late_signals(command, args, kwargs):
+    """Run ``command``; a signal noted while its result was printed or written (a long analysis
+    holds SIGINT and SIGTERM until its next safe point, and the output can block on a full pipe)
+    still ends it with ``128 + signal``, not with the code of a complete answer."""
+    from aeroharvest.processes import current_safe_points
+
+    code: object = 0
+    try:
+        return command(*args, **kwargs)
+    except SystemExit as exc:
+        code = exc.code
+        raise
+    finally:
+        stop = current_safe_points()
+        if stop is not None and stop.signal_number is not None:
+            late = 128 + stop.signal_number
+            if code != late:
+                click.echo(
+                    f"stopped by {stop.signal_name} while the result was written: the output may "
+                    "be incomplete",
+                    err=True,
+                )
+                sys.exit(late)
 
 
 #: The highest speed U/(omega_h b) the command line accepts. The paper's are about 2; far above,
