@@ -90,8 +90,13 @@ class FlutterSettings:
         return grid
 
     def grid_size(self) -> float:
-        """How many speeds :meth:`grid` has, at most, counted without making it (a cost estimate
-        for a tiny ``step``)."""
+        """How many speeds :meth:`grid` has, at most, counted without making it.
+
+        Returns
+        -------
+        float
+            The count, for a cost estimate (a tiny ``step`` would make a grid too big to hold).
+        """
         low = max(0.0, np.ceil((min(1.0, self.max_speed) - self.min_speed) / (2 * self.step)))
         start = max(1.0, self.min_speed)
         high = max(np.ceil(np.log(self.max_speed / start) / np.log1p(self.step)) + 1, 1.0)
