@@ -42,7 +42,8 @@ LAYERS = {
     "aeroharvest.reproduce": 51,
     "aeroharvest.cli": 60,
     "aeroharvest": 70,
-    "aeroharvest.__main__": 71,
+    "aeroharvest._entry": 71,
+    "aeroharvest.__main__": 72,
 }
 #: Modules longer than this say in their first lines why they are not split.
 MAX_LINES = 600

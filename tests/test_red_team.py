@@ -4,8 +4,11 @@ acceptance of an impossible request, and messages that name the flag."""
 
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
@@ -199,8 +202,6 @@ def test_the_json_of_a_refused_command_is_not_half_printed():
 def test_a_signal_while_the_result_is_written_is_not_exit_zero(capsys):
     # a branch whose JSON blocked on a full pipe, stopped by SIGTERM meanwhile, exited 0 with half
     # its output: the signal is noted by the safe point, and the command must still say so
-    import signal
-
     from aeroharvest.cli.support import _with_late_signals
     from aeroharvest.processes import stop_at_safe_points
 
@@ -214,3 +215,84 @@ def test_a_signal_while_the_result_is_written_is_not_exit_zero(capsys):
             _with_late_signals(printing, (), {})
     assert ended.value.code == 128 + signal.SIGTERM
     assert "stopped by SIGTERM while the result was written" in capsys.readouterr().err
+
+
+# --- the second campaign, on the fixes above ---------------------------------------------------
+
+
+def test_a_partial_store_that_is_a_link_is_refused(tmp_path):
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (tmp_path / "sl.nc.partial").symlink_to(elsewhere)
+    args = ["sweep", "seed-quasi-steady", "--vary", "harvester.kappa=1e-6:1e-5:3",
+            "--quantity", "flutter", "--out", tmp_path / "sl.nc", "--force"]  # fmt: skip
+    assert_refused(run(*args), "is a symbolic link")
+    assert list(elsewhere.iterdir()) == []  # nothing written through the link
+
+
+def test_a_lock_that_is_a_folder_is_refused(tmp_path):
+    (tmp_path / "ld.nc.lock").mkdir()
+    args = ["sweep", "seed-quasi-steady", "--vary", "harvester.kappa=1e-6:1e-5:3",
+            "--quantity", "flutter", "--out", tmp_path / "ld.nc"]  # fmt: skip
+    assert_refused(run(*args), "not a lock file")
+
+
+def test_a_dangling_link_and_a_device_are_not_written_through(tmp_path):
+    dangling = tmp_path / "dangle.nc"
+    dangling.symlink_to(tmp_path / "nowhere.nc")
+    args = ["simulate", "seed-quasi-steady", "--speed", "1", "--t-end", "5", "--out"]
+    assert_refused(run(*args, dangling), "symbolic link to nothing")
+    assert not (tmp_path / "nowhere.nc").exists()
+    assert_refused(run(*args, "/dev/null"), "not a regular file")
+    assert not Path("/dev/null.nc").exists()
+
+
+def test_an_option_whose_value_looks_like_an_option_is_not_counted_twice(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    result = run("simulate", "seed-quasi-steady", "--speed", "1", "--t-end", "5", "--out",
+                 "--speed")  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "--speed.nc").is_file()
+
+
+def test_an_output_that_cannot_be_written_is_said_in_one_line():
+    for stdout, expected in [("/dev/full", "No space left"), (None, "standard output is closed")]:
+        handle = open(stdout, "w") if stdout else None  # noqa: SIM115 - closed below
+        try:
+            proc = subprocess.run(
+                [sys.executable, "-m", "aeroharvest", "flutter", "seed-quasi-steady"],
+                stdout=handle if handle else subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+                text=True,
+                timeout=120,
+                # >&- : the child starts with stdout closed
+                preexec_fn=None if handle else (lambda: os.close(1)),
+            )
+        finally:
+            if handle:
+                handle.close()
+        assert proc.returncode == 74, proc.stderr
+        assert expected in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_a_case_file_with_a_byte_order_mark_is_read(tmp_path):
+    from aeroharvest import load_case, to_toml
+
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + to_toml(load_case("seed-quasi-steady")).encode())
+    result = run("show", path)
+    assert result.exit_code == 0, result.output
+
+
+def test_ctrl_c_while_the_command_line_loads_prints_no_traceback():
+    # from 0.1 s on: the interpreter's own start (about 20 ms, before any code of aeroharvest
+    # runs) is out of any program's reach; what follows, the imports of the command line and of
+    # the command, is aeroharvest's (it was a KeyboardInterrupt traceback up to about 1.5 s)
+    for delay in (0.1, 0.15, 0.2, 0.3, 0.5):
+        proc = subprocess.Popen([sys.executable, "-m", "aeroharvest", "show", "seed-quasi-steady"],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)  # fmt: skip
+        time.sleep(delay)
+        proc.send_signal(signal.SIGINT)
+        _, stderr = proc.communicate(timeout=60)
+        assert "Traceback" not in stderr, (delay, stderr)
+        assert proc.returncode in (0, 130, -signal.SIGINT), (delay, proc.returncode, stderr)

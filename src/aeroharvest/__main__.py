@@ -1,6 +1,6 @@
 """``python -m aeroharvest``: the command line."""
 
-from aeroharvest.cli import main
+from aeroharvest._entry import main
 
 if __name__ == "__main__":
     main()

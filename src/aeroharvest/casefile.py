@@ -226,7 +226,7 @@ def _read_case_file(path: Path, text: str) -> str:
     finally:
         os.close(fd)
     try:
-        return data.decode("utf-8")
+        return data.decode("utf-8-sig")  # a byte-order mark some editors write is not TOML
     except UnicodeDecodeError as exc:
         raise ParameterError(
             f"case {text!r} is not UTF-8 text (byte {data[exc.start]:#04x} at position "

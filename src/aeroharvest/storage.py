@@ -188,6 +188,10 @@ def check_output(
         info = path.stat()
     except FileNotFoundError:
         info = None
+        if path.is_symlink() and not force:  # a dangling link: writing would make its target
+            raise ParameterError(
+                f"{where} is a symbolic link to nothing: choose another path, or add --force"
+            ) from None
     except OSError as exc:
         raise ParameterError(f"{where}: cannot be written ({exc.strerror})") from None
     if info is not None:
@@ -293,6 +297,11 @@ class StoreLock:
         else:
             has_flock = True
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        if self.path.is_symlink() or (self.path.exists() and not self.path.is_file()):
+            raise ParameterError(
+                f"{self.path} exists and is not a lock file (a folder or a link): move it away, "
+                f"or choose another output (--force does not remove it)"
+            )
         while True:
             flags = os.O_RDWR | os.O_CREAT | (0 if has_flock else os.O_EXCL)
             try:
@@ -325,7 +334,7 @@ class StoreLock:
             os.close(fd)  # a file of the user's that happens to have the lock's name: kept
             raise ParameterError(
                 f"{self.path} exists and is not a lock aeroharvest wrote: move it away, or "
-                f"choose another output"
+                f"choose another output (--force does not remove it)"
             )
         if previous != "an unknown process":
             self.notify(

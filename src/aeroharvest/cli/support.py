@@ -5,6 +5,7 @@ exit codes by status class, signals, output checks. The commands themselves are 
 from __future__ import annotations
 
 import contextlib
+import errno
 import functools
 import logging
 import os
@@ -239,6 +240,10 @@ def show_log_on_stderr() -> None:
     logger.setLevel(logging.INFO)
 
 
+#: The exit code of a command whose output could not be written (sysexits' EX_IOERR).
+OUTPUT_ERROR = 74
+
+
 class Commands(click.Group):
     """Click's usage errors (a bad option or value) as one line on stderr, exit code 2; an option
     that takes one value given twice is such an error (Click would keep the last silently)."""
@@ -252,6 +257,8 @@ class Commands(click.Group):
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
         if not standalone_mode:
             return super().main(args, prog_name, complete_var, standalone_mode, **extra)
+        if sys.stdout is None:  # started with stdout closed (>&-): nothing could be said
+            fail("the standard output is closed: nothing can be printed", OUTPUT_ERROR)
         try:
             super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         except getattr(click.exceptions, "NoArgsIsHelpError", ()) as exc:  # bare `aeroharvest`
@@ -264,6 +271,12 @@ class Commands(click.Group):
         except click.exceptions.Abort:
             click.echo("aborted", err=True)
             sys.exit(130)
+        except OSError as exc:  # the output cannot be written: a full disk (> /dev/full)...
+            if exc.errno not in (errno.ENOSPC, errno.EIO, errno.EBADF):
+                raise
+            with contextlib.suppress(OSError):
+                os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            fail(f"the output cannot be written ({exc.strerror})", OUTPUT_ERROR)
         except KeyboardInterrupt:  # Ctrl-C before a command took the signals (while it starts)
             click.echo("stopped: interrupted (Ctrl-C) before any work", err=True)
             sys.exit(130)
@@ -278,19 +291,25 @@ class Commands(click.Group):
 
 def given_twice(command: click.Command, args: list[str]) -> None:
     """Refuse an option of ``command`` that takes one value and is given more than once."""
+    options = [o for o in command.params if isinstance(o, click.Option)]
     single = {
         name: option.opts[0]
-        for option in command.params
-        if isinstance(option, click.Option) and not option.multiple and not option.is_flag
+        for option in options
+        if not option.multiple and not option.is_flag
         for name in (*option.opts, *option.secondary_opts)
     }
+    takes_value = {name for o in options if not o.is_flag for name in o.opts}
     seen: dict[str, int] = {}
-    for token in args:
+    tokens = iter(args)
+    for token in tokens:
         if token == "--":
             break
-        flag = single.get(token.split("=", 1)[0])
+        name, has_value = token.split("=", 1)[0], "=" in token
+        flag = single.get(name)
         if flag is not None:
             seen[flag] = seen.get(flag, 0) + 1
+        if name in takes_value and not has_value:
+            next(tokens, None)  # its value, whatever it is spelled like (--out --speed)
     twice = [flag for flag, times in seen.items() if times > 1]
     if twice:
         raise click.UsageError(f"{twice[0]} is given {seen[twice[0]]} times: give it once")
@@ -315,6 +334,8 @@ def netcdf_out(out: Path | None, *also: str) -> Path | None:
         return None
     if not out.name or out.name in (".", ".."):  # --out '' (the current folder) or a folder
         raise ParameterError(f"--out {str(out)!r}: give a file name, e.g. result.nc")
+    if out.exists() and not out.is_file():  # /dev/null: not FILE.nc beside it, in /dev
+        raise ParameterError(f"--out {str(out)!r} is not a regular file: give a file name")
     if not out.suffix:
         return out.with_name(out.name + ".nc")
     if out.suffix not in (".nc", *also):

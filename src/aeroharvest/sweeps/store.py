@@ -119,6 +119,10 @@ class SweepStore:
 
     def _open(self) -> None:
         folder = self.folder
+        if folder.is_symlink():  # its batches would go elsewhere, and the clean-up would fail
+            raise ParameterError(
+                f"{folder} is a symbolic link: move it away, or choose another --out"
+            )
         if folder.exists() and not folder.is_dir():
             raise ParameterError(f"{folder} exists and is not a directory: remove it")
         if folder.exists():
