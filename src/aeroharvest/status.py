@@ -435,5 +435,7 @@ def describe(width: int = 96) -> str:
     lines += [
         "130, 143  stopped by Ctrl-C or SIGTERM: a sweep keeps its finished points (rerun it);",
         "          a branch, march, boundary or search prints and writes what it computed",
+        "141       the reader of the output went away (a closed pipe)",
+        "74        the output could not be written (a full disk, a closed stdout)",
     ]
     return "\n".join(lines)
