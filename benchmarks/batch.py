@@ -60,6 +60,18 @@ def batch_grid(t_end: float) -> dict:
     }
 
 
+def integrated_grid(batch: dict):
+    """``integrate_batch`` on the grid of :func:`batch_grid` (RK4, its step, window and bound)."""
+    return integrate_batch(
+        batch["stack"],
+        batch["y0"],
+        dt=batch["dt"],
+        n_steps=batch["n_steps"],
+        window=batch["window"],
+        bound=batch["bound"],
+    )
+
+
 def bench_response(batch: dict, rounds: int, rows: list[Row], notes: list[str]) -> None:
     """2d. ``response_batch`` against ``integrate_batch`` on the same runs, one thread each."""
     cases, speeds = batch["cases"], batch["speeds"]
@@ -68,14 +80,7 @@ def bench_response(batch: dict, rounds: int, rows: list[Row], notes: list[str]) 
     )
 
     def integrated():
-        return integrate_batch(
-            batch["stack"],
-            batch["y0"],
-            dt=batch["dt"],
-            n_steps=batch["n_steps"],
-            window=batch["window"],
-            bound=batch["bound"],
-        )
+        return integrated_grid(batch)
 
     def response():
         return response_batch(cases, speeds, settings)
@@ -116,14 +121,7 @@ def bench_calls(batch: dict, rounds: int, rows: list[Row]) -> None:
     between two), against the same runs in one call of the kernel (as before issue 18)."""
 
     def run():
-        return integrate_batch(
-            batch["stack"],
-            batch["y0"],
-            dt=batch["dt"],
-            n_steps=batch["n_steps"],
-            window=batch["window"],
-            bound=batch["bound"],
-        )
+        return integrated_grid(batch)
 
     sliced = batch_module.first_call_steps
 

@@ -75,6 +75,17 @@ def check_real(field: str, value: object) -> float:
 MAX_WHOLE = 2**53
 
 
+def _check_not_too_large(field: str, value: int) -> None:
+    """A count no computation reaches, and more than the compiled code's 64-bit integers hold."""
+    if abs(value) > MAX_WHOLE:
+        raise ParameterError(
+            f"{field} = {value!r} is too large: a whole number up to 2^53 ({MAX_WHOLE:.3g})",
+            field=field,
+            value=value,
+            allowed=f"<= {MAX_WHOLE}",
+        )
+
+
 def check_range(
     field: str,
     value: object,
@@ -90,14 +101,8 @@ def check_range(
     ``above``/``below`` are strict bounds, ``at_least``/``at_most`` inclusive ones.
     """
     number = check_real(field, value)
-    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > MAX_WHOLE:
-        # a count no computation reaches, and more than the compiled code's 64-bit integers hold
-        raise ParameterError(
-            f"{field} = {value!r} is too large: a whole number up to 2^53 ({MAX_WHOLE:.3g})",
-            field=field,
-            value=value,
-            allowed=f"<= {MAX_WHOLE}",
-        )
+    if isinstance(value, int) and not isinstance(value, bool):
+        _check_not_too_large(field, value)
     bounds = []
     ok = True
     if above is not None:
@@ -133,13 +138,7 @@ def check_whole(field: str, value: object, at_least: int = 1) -> int:
             value=value,
             allowed=f"a whole number >= {at_least}",
         )
-    if value > MAX_WHOLE:
-        raise ParameterError(
-            f"{field} = {value!r} is too large: a whole number up to 2^53 ({MAX_WHOLE:.3g})",
-            field=field,
-            value=value,
-            allowed=f"<= {MAX_WHOLE}",
-        )
+    _check_not_too_large(field, value)
     return value
 
 

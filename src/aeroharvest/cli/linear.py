@@ -15,12 +15,10 @@ from aeroharvest.cli.costs import budget_option, check_work
 from aeroharvest.cli.estimates import eigenvalues_work, flutter_work
 from aeroharvest.cli.settings import apply_settings, setting_option
 from aeroharvest.cli.support import (
-    FLAGS,
     check_out,
     check_speed,
     exit_with_status,
     force_option,
-    name_flags,
     netcdf_out,
     status_text,
     user_errors,
@@ -80,8 +78,7 @@ def flutter(case, assignments, no_harvester, max_speed, as_json, setting_pairs=(
         )
     if result.divergence_speed is not None:
         click.echo(f"divergence speed:  {result.divergence_speed:.12g}")
-    message = name_flags(result.message, FLAGS["flutter"])
-    click.echo(f"status:            {status_text(result.status, message)}")
+    click.echo(f"status:            {status_text(result.status, result.message)}")
     exit_with_status(result.status)
 
 

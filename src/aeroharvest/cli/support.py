@@ -16,12 +16,10 @@ from pathlib import Path
 
 import click
 
-from aeroharvest.cli.language import COMMON_FLAGS, FLAGS, Words, name_flags, speak, speaking
+from aeroharvest.cli.language import Words, speak, speaking
 from aeroharvest.cli.settings import SWEEP_SETTINGS, declared_sweep_keys
 from aeroharvest.status import USER_ERROR, exit_code
 from aeroharvest.validation import ParameterError
-
-__all__ = ["COMMON_FLAGS", "FLAGS", "Words", "name_flags", "speak", "speaking"]
 
 
 def fail(message: str, code: int = USER_ERROR) -> None:

@@ -18,14 +18,12 @@ from aeroharvest.cli.estimates import march_work, search_runs, search_work, simu
 from aeroharvest.cli.progress import running
 from aeroharvest.cli.settings import apply_settings, setting_option
 from aeroharvest.cli.support import (
-    FLAGS,
     MAX_SEARCH_RUNS,
     check_history_memory,
     check_out,
     check_speed,
     exit_with_status,
     force_option,
-    name_flags,
     netcdf_out,
     status_text,
     user_errors,
@@ -280,8 +278,7 @@ def search(
         f"step = {speed_step:g}, method = {method}"
         + (f", dt = {settings.integrator.dt:g}" if method == "rk4" else "")
     )
-    message = name_flags(result.message, FLAGS["search"])
-    click.echo(f"status: {status_text(result.status, message)}")
+    click.echo(f"status: {status_text(result.status, result.message)}")
     exit_with_status(result.status)
 
 
