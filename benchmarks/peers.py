@@ -220,6 +220,7 @@ def _bare_kernel(problem: Problem, rtol: float) -> Callable[[], object]:
     stiffness test, settings object or Trajectory)."""
     from aeroharvest.integrators import TABLEAUS, codegen
     from aeroharvest.integrators.driver import _arguments
+    from aeroharvest.integrators.stop_flag import flag
 
     kernel = codegen.adaptive_kernel(TABLEAUS["dop853"], problem.field)
     arguments = _arguments(problem.field)
@@ -237,6 +238,7 @@ def _bare_kernel(problem: Problem, rtol: float) -> Callable[[], object]:
             np.inf,
             50_000_000,
             problem.bound,
+            flag(),
         )
 
     return run

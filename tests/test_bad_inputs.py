@@ -156,7 +156,7 @@ def test_a_huge_file_is_not_read(tmp_path):
         (["sweep", "seed-quasi-steady", "--vary", "harvester.kappa=1e-6,2e-6", "--quantity",
           "search", "--setting", "t_end=-5", "--out", "x.nc"], ["--setting t_end=-5", "> 0"]),
         (["sweep", "seed-quasi-steady", "--vary", "harvester.kappa=1e-6,2e-6", "--scheduler",
-          "nonsense", "--out", "x.nc"], ["--scheduler 'nonsense'", "tcp://HOST:PORT"]),
+          "nonsense", "--out", "x.nc"], ["--scheduler = 'nonsense'", "tcp://HOST:PORT"]),
         (["simulate", "seed-quasi-steady", "--speed", "2", "--t-end", "1e8"],
          ["--t-end 1e+08", "of memory", "--save-every N (N >= "]),
         (["simulate", "seed-quasi-steady", "--speed", "2", "--t-end", "1e8", "--method",

@@ -99,7 +99,7 @@ def test_a_signal_stops_a_sweep_at_once_and_keeps_every_finished_batch(
     assert latency < 5.0, f"stopped {latency:.2f} s after the signal"
     kept = len(batches(store))
     line = stderr.strip().splitlines()[-1]
-    assert line.startswith(f"stopped: sweep stopped by {signal.Signals(signal_number).name}: ")
+    assert line.startswith(f"sweep stopped by {signal.Signals(signal_number).name}: ")
     assert f"{kept * 10} of {POINTS} points were computed" in line and "run the same sweep" in line
     assert "Traceback" not in stderr
     assert not still_running(workers), "a worker outlived the stopped sweep"
@@ -307,7 +307,10 @@ def test_ctrl_c_inside_compiled_code_stops_the_sweep_not_one_point(seed_qs, monk
 
 
 @pytest.mark.parametrize("signal_number", [signal.SIGINT, signal.SIGTERM])
-def test_a_single_run_stops_at_once_and_leaves_no_partial_file(tmp_path, signal_number):
+def test_a_single_run_stops_within_a_second_says_so_and_leaves_no_partial_file(
+    tmp_path, signal_number
+):
+    # issue 18: the compiled RK4 loop polls the stop flag; it ended by SIG_DFL with no word
     out = tmp_path / "long.csv"
     args = [sys.executable, "-m", "aeroharvest", "simulate", "seed-quasi-steady", "--speed", "2.1",
             "--t-end", "3000000", "--save-every", "1000", "--out", str(out)]  # fmt: skip
@@ -318,7 +321,11 @@ def test_a_single_run_stops_at_once_and_leaves_no_partial_file(tmp_path, signal_
     proc.send_signal(signal_number)
     _, stderr = proc.communicate(timeout=30)
     assert time.monotonic() - sent < 2.0
-    assert proc.returncode == -signal_number, stderr  # the shell shows 128 + signal
+    assert proc.returncode == 128 + signal_number, stderr
+    name = signal.Signals(signal_number).name
+    assert stderr.strip().splitlines()[-1] == (
+        f"stopped by {name} before simulate finished: nothing was written"
+    )
     assert "Traceback" not in stderr and "Fatal Python error" not in stderr
     assert list(tmp_path.iterdir()) == []
 

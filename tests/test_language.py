@@ -164,7 +164,7 @@ def test_a_sweep_of_stable_points_says_they_have_no_answer(tmp_path):
     result = run("sweep", "seed-quasi-steady", "--vary", "harvester.kappa=2e-6:8e-6:3",
                  "--quantity", "flutter", "--setting", "max_speed=1", "--workers", "1",
                  "--out", out)  # fmt: skip
-    assert result.exit_code == 0, result.output
+    assert result.exit_code == 3, result.output  # none has an answer: the class of "stable"
     assert "3 stable; 3 without an answer" in result.output
     assert set(xr.load_dataset(out)["status"].values) == {"stable"}
 

@@ -37,6 +37,7 @@ LAYERS = {
     "aeroharvest.analysis.bifurcation": 34,
     "aeroharvest.casefile": 40,
     "aeroharvest.storage": 40,
+    "aeroharvest.journal": 40,
     "aeroharvest.plotting": 41,
     "aeroharvest.sweeps": 50,
     "aeroharvest.reproduce": 51,

@@ -296,3 +296,134 @@ def test_ctrl_c_while_the_command_line_loads_prints_no_traceback():
         _, stderr = proc.communicate(timeout=60)
         assert "Traceback" not in stderr, (delay, stderr)
         assert proc.returncode in (0, 130, -signal.SIGINT), (delay, proc.returncode, stderr)
+
+
+# --- the second stop of issue 18 ---------------------------------------------------------------
+
+
+def test_a_sweep_without_any_answer_exits_with_its_best_points_class(tmp_path):
+    # it exited 0 when none of its points had an answer; the file is written all the same
+    args = ["sweep", "seed-quasi-steady", "--quantity", "flutter", "--vary",
+            "harvester.kappa=1e-6:2e-6:2", "--out", tmp_path / "none.nc"]  # fmt: skip
+    none = run(*args, "--setting", "max_speed=0.5")  # no flutter below 0.5: both "stable"
+    assert none.exit_code == 3, none.output
+    assert "2 stable; 2 without an answer" in none.output
+    assert "error: no point of the sweep has an answer" in none.output
+    assert (tmp_path / "none.nc").exists()
+    some = run(*args[:-1], tmp_path / "some.nc")
+    assert some.exit_code == 0, some.output
+
+
+def test_case_values_beyond_1e100_are_refused_from_set_and_from_a_case_file(tmp_path):
+    assert_refused(
+        run("flutter", "seed-quasi-steady", "--set", "stiffness.pitch.cubic=1e101"),
+        "stiffness.pitch.cubic = 1e+101 is too large",
+        "at most 1e+100",
+    )
+    case = tmp_path / "huge.toml"
+    shown = run("show", "seed-quasi-steady", "--toml").output
+    case.write_text(shown.replace("[harvester]", "[harvester]\n").replace(
+        "kappa = 5e-06", "kappa = -2e+200"))  # fmt: skip
+    assert "-2e+200" in case.read_text()
+    assert_refused(run("show", case), "harvester.kappa = -2e+200 is too large")
+    assert (
+        run("flutter", "seed-quasi-steady", "--set", "stiffness.pitch.cubic=1e100").exit_code == 0
+    )
+
+
+def test_a_section_that_is_not_a_table_is_named_before_a_missing_one(tmp_path):
+    case = tmp_path / "hello.toml"
+    case.write_text('structure = "hello"\n')
+    assert_refused(run("show", case), "[structure] must be a table of keys", "'hello'")
+
+
+def test_the_scheduler_flag_is_named_in_its_refusal():
+    result = run("sweep", "seed-quasi-steady", "--vary", "harvester.kappa=1e-6,2e-6",
+                 "--scheduler", "tcp://127.0.0.1:70000", "--out", "x.nc")  # fmt: skip
+    pytest.importorskip("distributed")
+    assert_refused(result, "--scheduler", "port 70000 is not 1 to 65535")
+
+
+def test_a_file_edited_or_added_in_a_reproduction_folder_is_not_replaced_without_force(tmp_path):
+    # a folder a reproduction wrote was its own for ever: a report.md the user edited there was
+    # replaced by the next reproduction without --force
+    from aeroharvest.storage import check_folder, record_folder
+    from aeroharvest.validation import ParameterError
+
+    folder = check_folder(tmp_path / "paper", kind="reproduction")
+    (folder / "report.md").write_text("as written")
+    (folder / "fig2.png").write_bytes(b"\x89PNG")
+    record_folder(folder, kind="reproduction")
+    assert check_folder(folder, kind="reproduction") == folder  # unchanged: a rerun replaces them
+    record_folder(folder, kind="reproduction")
+    (folder / "report.md").write_text("as written, and my notes")
+    with pytest.raises(ParameterError, match=r"changed since \(report.md\).*--force"):
+        check_folder(folder, kind="reproduction")
+    (folder / "report.md").write_text("as written")
+    (folder / "notes.txt").write_text("mine")
+    with pytest.raises(ParameterError, match=r"\(notes.txt\)"):
+        check_folder(folder, kind="reproduction")
+    assert check_folder(folder, kind="reproduction", force=True) == folder
+    assert (folder / "notes.txt").read_text() == "mine"
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        # a pair of settings: the other member is named too (it was "allowed is >= 1000")
+        (["lco", "seed-quasi-steady", "--speed", "2.1", "--setting", "chunk=1000", "--max-time",
+          "500"], ["--max-time = 500.0", "(no shorter than --setting chunk)"]),
+        (["march", "seed-quasi-steady", "--speeds", "2:2.1:2", "--settle", "100", "--window",
+          "200"], ["--window = 200.0", "(shorter than --settle)"]),
+        (["branch", "seed-quasi-steady", "--to", "2.2", "--setting", "step=0.01", "--setting",
+          "min_step=0.1"], ["--setting min_step=0.1", "(below --setting step)"]),
+        (["search", "seed-quasi-steady", "--start", "3", "--max-speed", "2"],
+         ["--max-speed = 2.0", "(above --start)"]),
+        # sweep setup errors name their flags
+        (["sweep", "seed-quasi-steady", "--quantity", "lco", "--vary", "harvester.kappa=1e-6:2e-6:2",
+          "--out", "x.nc"], ["--quantity 'lco' needs 'speed' among the keys of --vary"]),
+        (["sweep", "seed-quasi-steady", "--vary", "bogus.key=1:2:2", "--out", "x.nc"],
+         ["--vary key 'bogus.key' is not a numeric case key"]),
+        # an integrator option without a flag is a --setting
+        (["simulate", "seed-quasi-steady", "--speed", "2", "--setting", "first_step=0.1"],
+         ["--setting first_step=0.1 does not apply to --method = 'rk4'"]),
+        (["march", "seed-quasi-steady", "--speeds", "2:2.1:2", "--setting", "rtol=1e-6"],
+         ["--setting rtol=1e-06 does not apply to --setting method='rk4'"]),
+    ],
+)  # fmt: skip
+def test_errors_about_a_pair_or_a_setup_name_what_the_user_typed(args, words):
+    assert_refused(run(*args), *words)
+
+
+def test_a_bad_budget_from_the_environment_names_the_variable(monkeypatch):
+    monkeypatch.setenv("AEROHARVEST_BUDGET", "bogus")
+    assert_refused(run("flutter", "seed-quasi-steady"), "AEROHARVEST_BUDGET = 'bogus'")
+    monkeypatch.delenv("AEROHARVEST_BUDGET")
+    assert_refused(run("flutter", "seed-quasi-steady", "--budget", "bogus"), "'--budget'")
+
+
+def test_progress_is_drawn_on_a_terminal_that_reports_no_size():
+    # a new pseudo-terminal (script run from a program, a CI runner) is 0 x 0: tqdm drew nothing
+    import pty
+
+    code = (
+        "import time\nfrom aeroharvest.display import progress_bar\n"
+        "bar = progress_bar(total=3, desc='zero-size')\n"
+        "for _ in range(3):\n    time.sleep(0.15)\n    bar.update()\nbar.close()\n"
+    )
+    master, slave = pty.openpty()  # its size: 0 columns, 0 rows
+    process = subprocess.Popen([sys.executable, "-c", code], stdout=slave, stderr=slave,
+                               stdin=subprocess.DEVNULL)  # fmt: skip
+    os.close(slave)
+    seen = b""
+    while True:
+        try:
+            chunk = os.read(master, 4096)
+        except OSError:
+            break
+        if not chunk:
+            break
+        seen += chunk
+    os.close(master)
+    assert process.wait(timeout=30) == 0
+    assert b"zero-size:" in seen and b"3/3" in seen, seen

@@ -151,7 +151,11 @@ def test_a_signal_stops_a_long_command_which_prints_and_writes_what_it_computed(
         made = [s for s in statuses if s != "interrupted"]
         assert count <= len(made) < len(statuses)
         assert int(np.isfinite(saved["up"]).sum() + np.isfinite(saved["down"]).sum()) <= len(made)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["result.nc"]  # no temporary left
+    # no temporary left; a boundary's and a march's steps kept for a resume
+    kept = ["result.nc.steps"] if command in ("boundary", "march") else []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["result.nc", *kept]
+    if kept:
+        assert "run the same command again to resume" in stderr
 
 
 def test_a_signal_before_anything_is_computed_ends_the_command_at_once(tmp_path):
@@ -284,3 +288,64 @@ def test_python_handlers_wait_for_the_end_of_a_compiled_call():
             inside = True
     assert inside
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+@pytest.mark.parametrize(
+    ("command", "args"),
+    [
+        ("march", ["seed-quasi-steady", "--speeds", "1.9:2.1:600", "--settle", "300", "--window",
+                   "50"]),
+        ("boundary", ["seed-quasi-steady", "--param", "harvester.kappa=2e-6:8e-6", "--points",
+                      "3000"]),
+    ],
+)  # fmt: skip
+def test_an_interrupted_march_or_boundary_resumes_to_the_same_bits(tmp_path, command, args):
+    # issue 18: a rerun started again from nothing; the steps are now kept in OUT.steps
+    base = [sys.executable, "-m", "aeroharvest", command, *args]
+    whole = subprocess.run([*base, "--out", "whole.nc"], cwd=tmp_path, capture_output=True,
+                           text=True, timeout=300)  # fmt: skip
+    assert whole.returncode == 0, whole.stderr
+    run = Terminal([*base, "--out", "part.nc"], tmp_path)
+    run.wait_for(rb"(\d+)/\d+ \[", 100)
+    run.process.send_signal(signal.SIGINT)
+    _, stderr = run.finish()
+    assert run.process.returncode == 130, stderr
+    journal = tmp_path / "part.nc.steps"
+    assert journal.is_file() and "run the same command again to resume" in stderr
+    part = xr.load_dataset(tmp_path / "part.nc")
+    assert part.attrs["status"] == "interrupted"
+    resumed = subprocess.run([*base, "--out", "part.nc"], cwd=tmp_path, capture_output=True,
+                             text=True, timeout=300)  # fmt: skip
+    assert resumed.returncode == 0, resumed.stderr
+    kept = int(re.search(r"resuming: (\d+) steps kept", resumed.stderr).group(1))
+    assert kept >= 100
+    assert not journal.exists()  # finished: removed
+    assert xr.load_dataset(tmp_path / "part.nc").identical(xr.load_dataset(tmp_path / "whole.nc"))
+    assert resumed.stdout == whole.stdout.replace("wrote whole.nc", "wrote part.nc")
+
+
+def test_a_march_resumed_from_python_gives_the_same_numbers(seed_qs):
+    settings = ah.MarchSettings(settle_time=300.0, window=50.0)
+    speeds = np.linspace(2.0, 2.2, 4)
+    whole = ah.march(seed_qs, speeds, settings)
+    kept = []
+    part = ah.march(seed_qs, speeds, settings, progress=ctrl_c_after(3), keep=kept.append)
+    assert part.status == "interrupted" and len(kept) == 3
+    resumed = ah.march(seed_qs, speeds, settings, done=kept)
+    np.testing.assert_array_equal(resumed.up, whole.up)
+    np.testing.assert_array_equal(resumed.down, whole.down)
+    assert resumed.status == whole.status and resumed.message == whole.message
+    with pytest.raises(ah.ParameterError, match="the first runs of the same march"):
+        ah.march(seed_qs, speeds, settings, done=kept[1:])
+
+
+def test_a_boundary_resumed_from_python_gives_the_same_points(seed_qs):
+    values = np.linspace(2e-6, 8e-6, 5)
+    whole = ah.hopf_boundary(seed_qs, "harvester.kappa", values)
+    kept = []
+    ah.hopf_boundary(seed_qs, "harvester.kappa", values, progress=ctrl_c_after(2), keep=kept.append)
+    resumed = ah.hopf_boundary(seed_qs, "harvester.kappa", values, done=kept)
+    assert [p.hopf.value for p in resumed.points] == [p.hopf.value for p in whole.points]
+    assert resumed.message == whole.message and resumed.status == whole.status
+    with pytest.raises(ah.ParameterError, match="the point of harvester.kappa"):
+        ah.hopf_boundary(seed_qs, "harvester.kappa", values[1:], done=kept)

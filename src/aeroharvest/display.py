@@ -89,3 +89,38 @@ def html_repr(result: Any) -> str:
         )
     lines += ["</table>", f"<p>{e(summary.message)}</p>", "</div>"]
     return "\n".join(lines)
+
+
+def progress_bar(**options: Any) -> Any:
+    """A ``tqdm`` bar on stderr, drawn only on a terminal (``disable=None``) and cleared at its end.
+
+    A terminal that reports no size (a new pseudo-terminal: ``script`` run from a program, a CI
+    runner, an editor's console) made tqdm draw nothing at all; there the bar is 80 columns wide
+    in a screen of 24 rows.
+
+    Parameters
+    ----------
+    **options
+        tqdm's options (``total``, ``desc``, ``unit``, ...).
+
+    Returns
+    -------
+    tqdm.tqdm
+        The bar.
+    """
+    import os
+    import sys
+
+    from tqdm import tqdm
+
+    options.setdefault("disable", None)
+    options.setdefault("leave", False)
+    try:
+        size = os.get_terminal_size(sys.stderr.fileno())
+    except (OSError, ValueError, AttributeError):  # not a terminal: tqdm decides
+        return tqdm(**options)
+    if size.columns == 0:
+        options.setdefault("ncols", 80)
+    if size.lines == 0:  # tqdm counts -1 rows there and hides every bar
+        options.setdefault("nrows", 24)
+    return tqdm(**options)

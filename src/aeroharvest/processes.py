@@ -314,6 +314,14 @@ def current_safe_points() -> SafePoints | None:
     return _ACTIVE.get()
 
 
+def check_stop() -> None:
+    """Raise :class:`Interrupted` if a signal asked the computation running here to stop (inside
+    :func:`stop_at_safe_points`); nothing otherwise."""
+    active = _ACTIVE.get()
+    if active is not None:
+        active.check()
+
+
 @contextlib.contextmanager
 def python_handlers_deferred():
     """Inside, SIGINT and SIGTERM whose handlers are Python functions are noted; at the end each

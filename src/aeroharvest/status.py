@@ -144,6 +144,12 @@ class RunStatus(Status):
         "the adaptive step fell below its minimum",
         "the problem is stiff or blows up: try another method or a lower speed",
     )
+    INTERRUPTED = (
+        "interrupted",
+        NOT_ESTABLISHED,
+        "a signal (SIGINT or SIGTERM) stopped the run; it is kept up to there",
+        "run it again",
+    )
 
 
 class CycleStatus(Status):

@@ -254,17 +254,58 @@ def check_folder(
     if not folder.is_dir():
         raise ParameterError(f"{where}: {str(folder)!r} is not a directory")
     _check_writable(folder, where)
-    if path.is_dir() and not force and not (path / FOLDER_MARK).is_file():
-        others = sorted(p.name for p in path.iterdir())
-        if others:  # a folder of the user's: its files are not replaced behind their back
+    if path.is_dir() and not force:
+        others = _not_written_here(path)
+        if others:  # a folder of the user's, or files changed since: not replaced behind their back
             raise ParameterError(
-                f"{where} holds files aeroharvest did not write there ({', '.join(others[:3])}"
-                f"{', ...' if len(others) > 3 else ''}): give a new or empty folder, or add "
-                f"--force to replace the files of the same names"
+                f"{where} holds files aeroharvest did not write there, or that changed since "
+                f"({', '.join(others[:3])}{', ...' if len(others) > 3 else ''}): give a new or "
+                f"empty folder, or add --force to replace the files of the same names"
             )
     path.mkdir(parents=True, exist_ok=True)
     (path / FOLDER_MARK).write_text(f"{kind}\n", encoding="utf-8")
     return path
+
+
+def _digest(path: Path) -> str:
+    import hashlib
+
+    with open(path, "rb") as handle:
+        return hashlib.file_digest(handle, "sha256").hexdigest()
+
+
+def _not_written_here(path: Path) -> list[str]:
+    """The files of a folder that :func:`record_folder` did not record as written there, or whose
+    content changed since (all of them, without a mark); a mark without a record (a run that did
+    not finish) counts every file as its own."""
+    names = sorted(p.name for p in path.iterdir() if p.name != FOLDER_MARK)
+    mark = path / FOLDER_MARK
+    if not mark.is_file():
+        return names
+    recorded = {}
+    for line in mark.read_text(encoding="utf-8", errors="replace").splitlines()[1:]:
+        digest, _, name = line.partition("  ")
+        if name:
+            recorded[name] = digest
+    if not recorded:
+        return []
+    return [
+        name
+        for name in names
+        if name not in recorded
+        or not (path / name).is_file()
+        or _digest(path / name) != recorded[name]
+    ]
+
+
+def record_folder(path: str | Path, kind: str = "output") -> None:
+    """Record in the folder's mark every file now in it, with its digest: a later
+    :func:`check_folder` refuses (without ``force``) a file added or edited since."""
+    path = Path(path)
+    lines = [kind]
+    for file in sorted(p for p in path.iterdir() if p.is_file() and p.name != FOLDER_MARK):
+        lines.append(f"{_digest(file)}  {file.name}")
+    (path / FOLDER_MARK).write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
 class StoreLock:

@@ -20,17 +20,16 @@ from aeroharvest.cli.settings import apply_settings, setting_option
 from aeroharvest.cli.support import (
     check_out,
     check_speed,
+    close_journal,
     exit_with_status,
     force_option,
+    journal_of,
     netcdf_out,
     status_text,
     user_errors,
     whole,
 )
 from aeroharvest.validation import ParameterError, check_range
-
-#: The largest magnitude of a case key's value in a range the command line is given.
-MAX_KEY_VALUE = 1e100
 
 
 def _check_values(case, key: str, values, flag: str, speed: float | None) -> None:
@@ -42,7 +41,7 @@ def _check_values(case, key: str, values, flag: str, speed: float | None) -> Non
     import numpy as np
 
     from aeroharvest.model import AeroelasticSystem
-    from aeroharvest.model.keys import value_of, with_values
+    from aeroharvest.model.keys import MAX_KEY_VALUE, value_of, with_values
 
     if key == "speed":
         for v in values:
@@ -179,12 +178,11 @@ def branch(
     Ctrl-C (or SIGTERM) stops it at its next point: the branch found until then is printed and
     written, with the status "interrupted" (exit code 130, 143).
     """
-    from tqdm import tqdm
-
     from aeroharvest.analysis.bifurcation.branch import ContinuationSettings
     from aeroharvest.analysis.bifurcation.case_branch import continue_cycles
     from aeroharvest.analysis.cycles.common import LimitCycle
     from aeroharvest.analysis.cycles.limit_cycle import limit_cycle
+    from aeroharvest.display import progress_bar
     from aeroharvest.storage import write_dataset
 
     resolved = resolve_case(case, assignments, no_harvester)
@@ -210,7 +208,7 @@ def branch(
                 f"--from-lco {from_lco:g}: no limit cycle there ({cycle.status}: {cycle.message})"
             )
         start = cycle
-    with tqdm(total=max_points, desc="branch", unit="point", disable=None, leave=False) as bar:
+    with progress_bar(total=max_points, desc="branch", unit="point") as bar:
 
         def progress(point):
             bar.set_postfix(value=f"{point.value:.6g}")
@@ -277,12 +275,13 @@ def boundary(case, assignments, no_harvester, second, points, folds, out, force,
     """The Hopf (flutter) boundary against a second parameter, with l1 and Bautin points.
 
     Ctrl-C (or SIGTERM) stops it at its next value: the values done until then are printed and
-    written, with the status "interrupted" (exit code 130, 143).
+    written, with the status "interrupted" (exit code 130, 143). With --out FILE the values are
+    kept in FILE.steps as they are made, and the same command run again resumes after them.
     """
     import numpy as np
-    from tqdm import tqdm
 
     from aeroharvest.analysis.bifurcation.boundary import hopf_boundary
+    from aeroharvest.display import progress_bar
     from aeroharvest.storage import write_dataset
 
     if "=" not in second:
@@ -298,18 +297,23 @@ def boundary(case, assignments, no_harvester, second, points, folds, out, force,
     resolved = resolve_case(case, assignments, no_harvester)
     _check_values(resolved, key.strip(), (low, high), "--param", None)
     check_work(boundary_work(resolved, points, folds))
-    with tqdm(total=points, desc="boundary", unit="point", disable=None, leave=False) as bar:
+    values = np.linspace(low, high, points)
+    journal, done = journal_of(out, force, ("boundary", resolved, key.strip(), values, folds))
+    with progress_bar(total=points, initial=len(done), desc="boundary", unit="point") as bar:
         result = hopf_boundary(
             resolved,
             key.strip(),
-            np.linspace(low, high, points),
+            values,
             folds=folds,
             progress=lambda done, total: bar.update(),
+            done=done,
+            keep=None if journal is None else journal.keep,
         )
     if out is not None:
         with whole():
             write_dataset(result.to_xarray(), out)
         click.echo(f"wrote {out}", err=as_json)
+    close_journal(journal, result.status == "interrupted")
     if as_json:
         echo_json(result.to_dict())
         exit_with_status(result.status)

@@ -110,7 +110,7 @@ def reproduce(out, quick, workers, force) -> None:
 
     from aeroharvest.reproduce import ReproduceSettings
     from aeroharvest.reproduce import reproduce as run_reproduction
-    from aeroharvest.storage import check_folder
+    from aeroharvest.storage import check_folder, record_folder
 
     if workers is not None and not 1 <= workers <= 256:
         raise ParameterError(
@@ -120,6 +120,7 @@ def reproduce(out, quick, workers, force) -> None:
     check_folder(out, force=force, kind="reproduction")
     started = time.perf_counter()
     report = run_reproduction(out, ReproduceSettings(quick=quick, workers=workers))
+    record_folder(out, kind="reproduction")  # a file edited or added later is the user's
     click.echo(
         f"wrote {report} and {len(list(out.glob('fig*.png')))} figures to {out}/ in "
         f"{time.perf_counter() - started:.1f} s"

@@ -103,10 +103,15 @@ def budget_flag(seconds: float) -> str:
     return f"{math.ceil(seconds)}s"
 
 
-def _remember_budget(ctx: click.Context, _param: click.Parameter, value: str | None) -> None:
+def _remember_budget(ctx: click.Context, param: click.Parameter, value: str | None) -> None:
     try:
         ctx.meta[_META] = DEFAULT_BUDGET if value is None else parse_duration(value)
     except ValueError as exc:
+        from click.core import ParameterSource
+
+        if param.name and ctx.get_parameter_source(param.name) == ParameterSource.ENVIRONMENT:
+            # not typed: the environment variable is what to change
+            raise click.UsageError(f"the environment's AEROHARVEST_BUDGET = {exc}") from None
         raise click.BadParameter(str(exc)) from None
 
 

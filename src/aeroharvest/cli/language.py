@@ -84,6 +84,9 @@ FLAGS: dict[str, dict[str, str]] = {
         "workers": "--workers",
         "batch_size": "--batch-size",
         "setting": "--setting",
+        "scheduler": "--scheduler",
+        "quantity": "--quantity",
+        "vary key": "--vary key",
     },
     "reproduce": {"workers": "--workers"},
 }
@@ -116,6 +119,7 @@ PHRASES: dict[str, dict[str, str]] = {
         "has max_points = ": "has --max-points = ",
     },
     "march": {"march dt": "--dt"},
+    "sweep_command": {"among the varied keys": "among the keys of --vary"},
 }
 
 
@@ -158,6 +162,17 @@ def _integrator_option(name: str, settings: tuple[str, ...]) -> bool:
     from aeroharvest.integrators.settings import IntegratorSettings
 
     return name in IntegratorSettings.option_names()
+
+
+def _integrator_settings(words: Words) -> dict[str, str]:
+    """The integrator's options a command takes by ``--setting`` (those without a flag)."""
+    from aeroharvest.integrators.settings import IntegratorSettings
+
+    return {
+        name: f"--setting {name}"
+        for name in IntegratorSettings.option_names()
+        if name not in words.flags
+    }
 
 
 _SPEAKING: ContextVar[Words | None] = ContextVar("aeroharvest_cli_words", default=None)
@@ -208,6 +223,8 @@ def speak(message: str, words: Words | None = None, error: bool = False) -> str:
     message = _INTEGRATOR.sub(integrator, message)
     flags = words.flags if error else {k: v for k, v in words.flags.items() if "." in k}
     message = name_flags(message, flags)
+    if error and "integrator" in words.settings:  # an option without a flag: its --setting
+        message = name_flags(message, _integrator_settings(words))
 
     def dotted(match: re.Match) -> str:
         if match.group(1) not in words.settings:

@@ -40,10 +40,10 @@ def running(what: str, work: Work) -> Iterator[None]:
     if work.wall < PROGRESS_AFTER:
         yield
         return
-    from tqdm import tqdm
+    from aeroharvest.display import progress_bar
 
     with (
-        tqdm(
+        progress_bar(
             desc=f"{what} (estimated {format_duration(work.wall)})",
             bar_format="{desc}: {elapsed} so far",
             disable=None,
@@ -58,10 +58,10 @@ def running(what: str, work: Work) -> Iterator[None]:
 def settling_bar(max_time: float) -> Iterator[Any]:
     """``lco``'s settling on stderr: the time run of ``max_time`` at most, its elapsed time moving
     within a chunk; yields the ``progress(elapsed, max_time)`` callback of ``limit_cycle``."""
-    from tqdm import tqdm
+    from aeroharvest.display import progress_bar
 
     with (
-        tqdm(
+        progress_bar(
             total=max_time,
             desc="lco settling",
             bar_format="{desc}: {bar} t = {n:.0f} of {total:.0f} at most [{elapsed}]",

@@ -55,14 +55,18 @@ def user_errors(command):
         except Interrupted as exc:
             from aeroharvest.status import interrupted_exit_code
 
-            click.echo(f"stopped: {exc.message}", err=True)
+            name = signal.Signals(exc.signal_number).name
+            said = exc.message  # a sweep's or a reproduction's says what was kept
+            if said == name:  # a single run's, stopped in the middle: nothing to keep
+                said = f"stopped by {name} before {command.__name__} finished: nothing was written"
+            click.echo(said, err=True)
             sys.exit(interrupted_exit_code(exc.signal_number))
         except (KeyboardInterrupt, SystemError) as exc:
             from aeroharvest.sweeps import interruption_of
 
             if interruption_of(exc) is None:
                 raise
-            click.echo("stopped: interrupted (Ctrl-C)", err=True)
+            click.echo("stopped by SIGINT (Ctrl-C)", err=True)
             sys.exit(130)
         except RuntimeError as exc:
             from aeroharvest.status import NOT_ESTABLISHED
@@ -91,7 +95,7 @@ def _with_late_signals(command, args, kwargs):
     """Run ``command``; a signal noted while its result was printed or written (a long analysis
     holds SIGINT and SIGTERM until its next safe point, and the output can block on a full pipe)
     still ends it with ``128 + signal``, not with the code of a complete answer."""
-    from aeroharvest.processes import current_safe_points
+    from aeroharvest.processes import Interrupted, current_safe_points
 
     code: object = 0
     try:
@@ -99,9 +103,12 @@ def _with_late_signals(command, args, kwargs):
     except SystemExit as exc:
         code = exc.code
         raise
+    except Interrupted:  # stopped before its result: said by the caller
+        code = None
+        raise
     finally:
         stop = current_safe_points()
-        if stop is not None and stop.signal_number is not None:
+        if code is not None and stop is not None and stop.signal_number is not None:
             late = 128 + stop.signal_number
             if code != late:
                 click.echo(
@@ -131,9 +138,9 @@ def _linalg_error() -> type[Exception]:
     return np.linalg.LinAlgError
 
 
-#: Commands that run one analysis: nothing partial is worth keeping, so SIGINT and SIGTERM end them
-#: at once, even inside compiled code (a Python handler runs only after it returns; an exception
-#: raised as a compiled function returns can crash the process).
+#: Commands that run one analysis: nothing partial is worth keeping. SIGINT and SIGTERM stop them
+#: at the next check (a trajectory kernel polls the stop flag every few hundred steps), with one line
+#: and ``128 + signal``; a second signal ends the process at once.
 SINGLE_RUNS = (
     "flutter",
     "eigenvalues",
@@ -163,12 +170,15 @@ def signals_for(command: str):
 
 @contextlib.contextmanager
 def stop_at_once():
-    """SIGINT and SIGTERM take their default action (the process ends) inside, unless a program
-    installed its own handlers or ignores them; :func:`whole` defers them around a write."""
-    from aeroharvest.processes import signal_handlers
+    """Inside, a first SIGINT or SIGTERM is noted and stops the command at its next check (a
+    trajectory kernel's poll of the stop flag, a run's start): :class:`Interrupted` is raised from
+    Python code, never while a compiled function returns. A second one takes the default action
+    (the process ends); a program's own handlers, and ignored signals, are left alone."""
+    from aeroharvest.processes import stop_at_safe_points
 
-    with signal_handlers(signal.SIG_DFL):
-        yield
+    with stop_at_safe_points((signal.SIGINT, signal.SIGTERM), at_once=signal.SIG_DFL) as stop:
+        stop.keeping()
+        yield stop
 
 
 @contextlib.contextmanager
@@ -276,7 +286,7 @@ class Commands(click.Group):
                 os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
             fail(f"the output cannot be written ({exc.strerror})", OUTPUT_ERROR)
         except KeyboardInterrupt:  # Ctrl-C before a command took the signals (while it starts)
-            click.echo("stopped: interrupted (Ctrl-C) before any work", err=True)
+            click.echo("stopped by SIGINT (Ctrl-C) before any work", err=True)
             sys.exit(130)
         except SystemExit as exc:
             if exc.code == 1 and type(sys.stdout).__name__.endswith("PacifyFlushWrapper"):
@@ -361,3 +371,36 @@ class SettingOption(click.Option):
             f"search. Keys by quantity: {keys}."
         )
         return super().get_help_record(ctx)
+
+
+def journal_of(out, force: bool, inputs: tuple):
+    """The journal of a command writing ``out`` (none without one) and the steps an interrupted
+    run of the same inputs kept there (none with ``--force``: a run anew)."""
+    if out is None:
+        return None, []
+    from aeroharvest.journal import Journal, identity_of
+    from aeroharvest.model.keys import case_to_table
+
+    command, case, *rest = inputs
+    journal = Journal(out, identity_of(command, case_to_table(case), *rest))
+    done = [] if force else journal.load()
+    if done:
+        click.echo(
+            f"resuming: {len(done)} steps kept by an interrupted run in {journal.path}", err=True
+        )
+    journal.start(done)
+    return journal, done
+
+
+def close_journal(journal, interrupted: bool) -> None:
+    """Keep the journal of an interrupted run (said), remove that of a finished one."""
+    if journal is None:
+        return
+    if interrupted:
+        journal.close()
+        click.echo(
+            f"the steps made are kept in {journal.path}: run the same command again to resume",
+            err=True,
+        )
+    else:
+        journal.finish()

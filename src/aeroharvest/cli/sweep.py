@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import click
@@ -134,32 +135,15 @@ def sweep_command(
     check_work(sweep_work(resolved, quantity, settings, texts, workers))
     client = None
     if scheduler is not None:
-        try:
-            from distributed import Client
-        except ImportError:
-            raise ParameterError(
-                "--scheduler needs Dask: pip install 'aeroharvest[dask]'"
-            ) from None
         from aeroharvest.storage import check_output
         from aeroharvest.sweeps import make_plan
+        from aeroharvest.sweeps.executors import dask_client
 
         plan = make_plan(resolved, vary, quantity, settings)  # mistakes first, then connect
         if out.suffix != ".nc":
             raise ParameterError(f"--out {str(out)!r}: the file must end in .nc")
         check_output(out, kind="sweep", force=force, identity=plan.fingerprint())
-        try:
-            from distributed.comm.addressing import parse_address, parse_host_port
-
-            port = parse_host_port(parse_address(scheduler)[1])[1]  # malformed: before Client
-            if not 0 < int(port) < 65536:
-                raise ValueError(f"port {port} is not 1 to 65535")
-            # not the default client: a failed connection must leave nothing behind for xarray
-            client = Client(scheduler, timeout=10, set_as_default=False)
-        except (OSError, TimeoutError, ValueError, TypeError) as exc:
-            reason = " ".join(str(exc).split()) or type(exc).__name__
-            raise ParameterError(
-                f"--scheduler {scheduler!r}: cannot connect ({reason}); give tcp://HOST:PORT"
-            ) from None
+        client = dask_client(scheduler)
     try:
         data = sweep(
             resolved,
@@ -176,6 +160,28 @@ def sweep_command(
         if client is not None:
             client.close()
     click.echo(f"wrote {out}: {status_summary(data)}")
+    best = best_class(data)
+    if best != 0:  # a map with no answer anywhere is not a result: its best point's class
+        click.echo(
+            "error: no point of the sweep has an answer: see the statuses above, and each "
+            "point's message in the file",
+            err=True,
+        )
+        sys.exit(best)
+
+
+def best_class(data) -> int:
+    """The best exit class among a sweep's points: 0 when at least one has an answer.
+
+    Examples
+    --------
+    >>> import numpy as np, xarray as xr
+    >>> best_class(xr.Dataset({"status": ("speed", np.array(["decaying", "error"]))}))
+    3
+    """
+    from aeroharvest.status import exit_code
+
+    return min(exit_code(str(s)) for s in data["status"].values.ravel())
 
 
 def status_summary(data) -> str:

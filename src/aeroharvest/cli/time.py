@@ -22,8 +22,10 @@ from aeroharvest.cli.support import (
     check_history_memory,
     check_out,
     check_speed,
+    close_journal,
     exit_with_status,
     force_option,
+    journal_of,
     netcdf_out,
     status_text,
     user_errors,
@@ -220,9 +222,8 @@ def search(
     Ctrl-C (or SIGTERM) stops it at its next run: the runs made until then are printed, with the
     status "interrupted" (exit code 130, 143).
     """
-    from tqdm import tqdm
-
     from aeroharvest.analysis.time.search import SearchSettings, nonlinear_flutter_search
+    from aeroharvest.display import progress_bar
     from aeroharvest.integrators import IntegratorSettings
 
     settings = SearchSettings(
@@ -255,7 +256,7 @@ def search(
         "shorten --t-end" + (" or raise --dt" if method == "rk4" else ""),
     )
     check_work(search_work(resolved, settings))
-    with tqdm(
+    with progress_bar(
         total=search_runs(settings), desc="search", unit="run", disable=None, leave=False
     ) as bar:
 
@@ -319,12 +320,12 @@ def march(
     """Hysteresis by brute force: march up in speed, each run from the last state, then down.
 
     Ctrl-C (or SIGTERM) stops it at its next run: the runs made until then are printed and
-    written (the others nan, status "interrupted"; exit code 130, 143).
+    written (the others nan, status "interrupted"; exit code 130, 143). With --out FILE the runs
+    are kept in FILE.steps as they are made, and the same command run again resumes after them.
     """
-    from tqdm import tqdm
-
     from aeroharvest.analysis.time.march import MarchSettings
     from aeroharvest.analysis.time.march import march as run_march
+    from aeroharvest.display import progress_bar
     from aeroharvest.integrators import IntegratorSettings
     from aeroharvest.storage import write_dataset
     from aeroharvest.sweeps import parse_range
@@ -341,17 +342,21 @@ def march(
         check_speed("--speeds", float(value))
     out = netcdf_out(out)
     check_out(out, "march", force)
-    with tqdm(total=2 * len(values), desc="march", unit="run", disable=None, leave=False) as bar:
+    journal, done = journal_of(out, force, ("march", resolved, values, settings))
+    with progress_bar(total=2 * len(values), initial=len(done), desc="march", unit="run") as bar:
         result = run_march(
             resolved,
             values,
             settings,
             progress=lambda done, total: bar.update(),
+            done=done,
+            keep=None if journal is None else journal.keep,
         )
     if out is not None:
         with whole():
             write_dataset(result.to_xarray(), out)
         click.echo(f"wrote {out}", err=as_json)
+    close_journal(journal, result.status == "interrupted")
     if as_json:
         echo_json(result.to_dict())
         exit_with_status(result.status)

@@ -266,8 +266,8 @@ def integrate(
         kernel = codegen.fixed_step_kernel(
             TABLEAUS["rk4"], field, derivatives=False, fma=settings.fma
         )
-        t, y, _, status, saved = kernel(
-            *_arguments(field), y0, 0.0, float(dt), n_steps, int(every), bounds
+        t, y, _, status, saved = _stoppable(
+            kernel, *_arguments(field), y0, 0.0, float(dt), n_steps, int(every), bounds
         )
         return Trajectory(
             t=t[:saved],
@@ -289,7 +289,8 @@ def integrate(
         max_steps = given(settings.max_steps, "max_steps")
         check_adaptive(field.matrix, t_end, max_steps, settings.method.upper())
         kernel = codegen.adaptive_kernel(TABLEAUS[settings.method], field, fma=settings.fma)
-        t, y, f, status, saved, rejected = kernel(
+        t, y, f, status, saved, rejected = _stoppable(
+            kernel,
             *_arguments(field),
             y0,
             0.0,
@@ -324,6 +325,29 @@ def integrate(
         first_step=settings.first_step,
         max_step=largest,
     )
+
+
+def _stoppable(kernel, *arguments):
+    """``kernel(*arguments, flag)``: a trajectory kernel that ends at a SIGINT or SIGTERM.
+
+    The kernel polls :func:`~aeroharvest.integrators.stop_flag.flag` and ends with the status
+    ``STOPPED``; the Python handlers are held back until it has returned (one that raises while
+    Numba boxes the results leaves them corrupt), then run: Python's own raises
+    ``KeyboardInterrupt`` here. Inside :func:`~aeroharvest.processes.stop_at_safe_points` the
+    signal is noted instead, and a run it stopped raises
+    :class:`~aeroharvest.processes.Interrupted` for the computation to keep what it made before.
+    """
+    from aeroharvest.integrators import stop_flag  # Numba: only once a kernel runs
+    from aeroharvest.processes import check_stop, python_handlers_deferred
+
+    check_stop()  # a signal noted before the run: do not start it
+    stop = stop_flag.flag()
+    stop_flag.clear()  # signals seen before now have reached their handlers
+    with python_handlers_deferred():
+        results = kernel(*arguments, stop)
+    if results[3] == kernels.STOPPED:
+        check_stop()
+    return results
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)

@@ -17,7 +17,9 @@ An unknown key, a key of another aerodynamic model, a wrong type or a value out 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
+from numbers import Real
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, TypedDict
@@ -251,10 +253,31 @@ def _part(case: Case, section: str):
     return getattr(case, section)
 
 
+#: The largest magnitude of a case key's value: no physical coefficient of the dimensionless model
+#: is anywhere near it, and the model's products of such values overflow.
+MAX_KEY_VALUE = 1e100
+
+
+def _check_size(key: str, value: object, source: str = "") -> None:
+    """A number beyond :data:`MAX_KEY_VALUE` is refused (the model's dataclasses check the rest)."""
+    if isinstance(value, Real) and not isinstance(value, bool) and math.isfinite(float(value)):
+        if abs(float(value)) > MAX_KEY_VALUE:
+            where = f"{source}: " if source else ""
+            raise ParameterError(
+                f"{where}{key} = {value!r} is too large: a case key's value is at most "
+                f"{MAX_KEY_VALUE:g} in magnitude (no physical value of the dimensionless model is "
+                "near it)",
+                field=key,
+                value=value,
+                allowed=f"|value| <= {MAX_KEY_VALUE:g}",
+            )
+
+
 def _grouped(values: Mapping[str, object]) -> dict[str, SectionValues]:
     by_section: dict[str, SectionValues] = {}
     for key, value in values.items():
         section, name = check_key(key)
+        _check_size(key, value)
         by_section.setdefault(section, {})[name] = value
     return by_section
 
@@ -407,6 +430,7 @@ def _check_keys(section: str, table: object, source: str) -> dict:
         raise ParameterError(f"{source}: [{section}] must be a table of keys, not {table!r}")
     allowed = SCHEMA[section]
     for key in table:
+        _check_size(f"{section}.{key}", table[key], source)
         if key not in allowed:
             raise ParameterError(
                 f"{source}: unknown key {section}.{key} = {table[key]!r}; "
@@ -476,6 +500,11 @@ def case_from_table(table: dict, source: str = "case") -> Case:
             raise ParameterError(
                 f"{source}: unknown section or key {key!r}; allowed are "
                 f"{', '.join('[' + s + ']' for s in SCHEMA)} and {', '.join(TOP_LEVEL)}"
+            )
+    for section in ("structure", "aero", "harvester", "initial"):
+        if section in table and not isinstance(table[section], dict):  # before what is missing
+            raise ParameterError(
+                f"{source}: [{section}] must be a table of keys, not {section} = {table[section]!r}"
             )
     for section in ("structure", "aero"):
         if section not in table:

@@ -146,9 +146,11 @@ def run_jobs(jobs: list[Job], workers: int | None, desc: str) -> list[Row]:
     """
     from tqdm import tqdm
 
+    from aeroharvest.display import progress_bar
+
     tqdm.monitor_interval = 0  # no monitor thread: the pool forks
     results: list[Row | None] = [None] * len(jobs)
-    bar = tqdm(total=len(jobs), desc=desc, unit="job", disable=None, leave=False)
+    bar = progress_bar(total=len(jobs), desc=desc, unit="job")
 
     def arrived(index: int, result: Row) -> None:
         results[index] = result

@@ -321,13 +321,15 @@ class _Run:
         if self.show_bar:
             from tqdm import tqdm
 
+            from aeroharvest.display import progress_bar
+
             tqdm.monitor_interval = 0  # no monitor thread: the pool forks
-            self.bar = tqdm(
+            self.bar = progress_bar(
                 total=plan.size,
                 initial=plan.size - len(missing),
                 unit="point",
                 desc=f"sweep {plan.quantity}",
-                disable=None,
+                leave=True,
             )
         try:
             if client is not None:

@@ -184,3 +184,96 @@ def run_dask(
         with signals_ignored():
             client.cancel(futures)
         raise
+
+
+#: How long :func:`dask_client` waits for a scheduler to accept and to greet, in seconds.
+CONNECT_SECONDS = 10.0
+
+
+def _greeting_problem(host: str, port: int, seconds: float) -> str | None:
+    """Why ``host:port`` is not a Dask scheduler, or None: one that accepts a connection sends its
+    handshake at once (8 bytes of length, 8 of frame count, the frames' lengths, then a msgpack map
+    with ``compression``); a server of another protocol sends nothing (HTTP) or something else,
+    which Dask's client would wait on for ever or read as frames of exabytes."""
+    import socket
+
+    try:
+        probe = socket.create_connection((host, port), timeout=seconds)
+    except TimeoutError:
+        return f"no answer in {seconds:g} s"
+    except OSError as exc:
+        return exc.strerror or type(exc).__name__
+    with probe:
+        probe.settimeout(seconds)
+        received = b""
+        try:
+            while len(received) < 24:
+                chunk = probe.recv(4096)
+                if not chunk:
+                    break
+                received += chunk
+        except TimeoutError:
+            pass
+        except OSError as exc:
+            return exc.strerror or type(exc).__name__
+    if not received:
+        return f"the server there sent nothing in {seconds:g} s: it is not a Dask scheduler"
+    total, frames = (int.from_bytes(received[k : k + 8], "little") for k in (0, 8))
+    if not (0 < total < 2**20 and 0 < frames < 64 and b"compression" in received):
+        return "the server there does not speak Dask's protocol: it is not a Dask scheduler"
+    return None
+
+
+def dask_client(address: str, timeout: float = CONNECT_SECONDS) -> Any:
+    """A ``distributed.Client`` of the Dask scheduler at ``address`` (``tcp://HOST:PORT``), checked
+    first to be one, so that a wrong address is an error in seconds (never a hang).
+
+    Parameters
+    ----------
+    address : str
+        The scheduler's address.
+    timeout : float, optional
+        Seconds to wait for the connection and for the scheduler's greeting.
+
+    Returns
+    -------
+    distributed.Client
+        Not the default client (xarray must not find it once closed).
+
+    Raises
+    ------
+    ParameterError
+        Dask is not installed, the address is malformed, nothing answers there, or what answers is
+        not a Dask scheduler; the message says which.
+    """
+    from aeroharvest.validation import ParameterError
+
+    try:
+        from distributed import Client
+        from distributed.comm.addressing import parse_address, parse_host_port
+    except ImportError:
+        raise ParameterError("the scheduler needs Dask: pip install 'aeroharvest[dask]'") from None
+
+    def refused(reason: str) -> ParameterError:
+        return ParameterError(
+            f"scheduler = {address!r}: cannot connect ({reason}); give tcp://HOST:PORT of a "
+            "running Dask scheduler",
+            field="scheduler",
+        )
+
+    try:
+        protocol, location = parse_address(address)
+        host, port = parse_host_port(location)
+    except (ValueError, TypeError) as exc:
+        raise refused(" ".join(str(exc).split()) or type(exc).__name__) from None
+    if protocol != "tcp":
+        raise refused(f"the protocol {protocol!r} is not tcp")
+    if port is None or not 0 < int(port) < 65536:
+        raise refused(f"port {port} is not 1 to 65535")
+    problem = _greeting_problem(host, int(port), timeout)
+    if problem is not None:
+        raise refused(problem)
+    try:
+        return Client(address, timeout=timeout, set_as_default=False)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise refused(" ".join(str(exc).split()) or type(exc).__name__) from None

@@ -13,7 +13,7 @@ subcritical side by continuing the branch from the Hopf point to its first fold
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -209,6 +209,43 @@ def _fold_of(case: Case, point: HopfPoint, first: str, speed) -> tuple[float | N
     return folds[0].point.value, folds[0].point.amplitude.get("h")
 
 
+def _trace(values, points: list, point_of, folds: bool, keep, progress):
+    """The points of ``values`` after those in ``points``, appended to it, until a signal; the
+    :class:`~aeroharvest.processes.SafePoints` that says whether one came."""
+    # Ctrl-C (and, from the command line, SIGTERM) stops the boundary between two values
+    with stop_at_safe_points() as stop:
+        if points:
+            stop.keeping()
+        for k in range(len(points), len(values)):
+            if stop.requested:
+                break
+            point = point_of(values[k])
+            if folds and stop.requested:  # the fold's branch may have stopped short of it
+                break
+            points.append(point)
+            if keep is not None:
+                keep(point)
+            stop.keeping()
+            if progress is not None:
+                progress(k + 1, len(values))
+    return stop
+
+
+def _resumed(done: Sequence[BoundaryPoint], values: np.ndarray, parameter: str) -> list:
+    """The points of a resume, checked to be those of the first values, in order."""
+    points = list(done)
+    if len(points) > len(values):
+        raise ParameterError(f"done has {len(points)} points, more than the {len(values)} values")
+    for k, point in enumerate(points):
+        if not isinstance(point, BoundaryPoint) or point.value != float(values[k]):
+            raise ParameterError(
+                f"done[{k}] is not the point of {parameter} = {values[k]!r}: a resume takes the "
+                "points of the first values, in order",
+                field="done",
+            )
+    return points
+
+
 def hopf_boundary(
     case: Case | str,
     parameter: str,
@@ -219,6 +256,8 @@ def hopf_boundary(
     first_range: tuple[float, float] | None = None,
     folds: bool = False,
     progress: Callable[[int, int], None] | None = None,
+    done: Sequence[BoundaryPoint] = (),
+    keep: Callable[[BoundaryPoint], None] | None = None,
 ) -> HopfBoundary:
     """The Hopf boundary of ``case`` in ``first`` over ``values`` of ``parameter``.
 
@@ -241,6 +280,12 @@ def hopf_boundary(
         Also find the fold of cycles where the Hopf point is subcritical.
     progress : callable, optional
         Called with ``(done, total)``.
+    done : sequence of BoundaryPoint, optional
+        The points of the first values already computed (those of an interrupted boundary of the
+        same inputs): a resume, which computes only the rest; each point's value must be the value
+        at its place.
+    keep : callable, optional
+        Called with each new point as it is made (the command line writes it to its journal).
 
     Returns
     -------
@@ -279,26 +324,17 @@ def hopf_boundary(
     def point_at(value: float) -> HopfPoint:
         return hopf(at(value), first, speed=speed, range=first_range)
 
-    points = []
-    # Ctrl-C (and, from the command line, SIGTERM) stops the boundary between two values
-    with stop_at_safe_points() as stop:
-        for k, value in enumerate(values):
-            if stop.requested:
-                break
-            found = point_at(value)
-            fold = fold_amplitude = None
-            if folds and found.status == HopfStatus.FOUND:
-                fold, fold_amplitude = _fold_of(at(value), found, first, speed)
-                if stop.requested:  # the fold's branch may have stopped short of it
-                    break
-            points.append(
-                BoundaryPoint(
-                    value=float(value), hopf=found, fold=fold, fold_amplitude=fold_amplitude
-                )
-            )
-            stop.keeping()
-            if progress is not None:
-                progress(k + 1, len(values))
+    def point_of(value: float) -> BoundaryPoint:
+        found = point_at(value)
+        fold = fold_amplitude = None
+        if folds and found.status == HopfStatus.FOUND:
+            fold, fold_amplitude = _fold_of(at(value), found, first, speed)
+        return BoundaryPoint(
+            value=float(value), hopf=found, fold=fold, fold_amplitude=fold_amplitude
+        )
+
+    points = _resumed(done, values, parameter)
+    stop = _trace(values, points, point_of, folds, keep, progress)
     if stop.requested and len(points) < len(values):
         return _interrupted(case, parameter, first, points, len(values), stop.signal_name)
     bautin, unlocated, linear = _bautin_points(points, point_at, at)

@@ -91,8 +91,19 @@ class ContinuationSettings:
             check_whole(f"continuation.{name}", getattr(self, name))
         check_choice("continuation.tableau", self.tableau, tuple(TABLEAUS))
         check_range("continuation.step", self.step, above=0.0)
-        check_range("continuation.min_step", self.min_step, above=0.0, below=self.step)
-        check_range("continuation.max_step", self.max_step, at_least=self.step)
+        check_range(
+            "continuation.min_step",
+            self.min_step,
+            above=0.0,
+            below=self.step,
+            meaning="below continuation.step",
+        )
+        check_range(
+            "continuation.max_step",
+            self.max_step,
+            at_least=self.step,
+            meaning="at least continuation.step",
+        )
         check_range("continuation.tolerance", self.tolerance, above=0.0, below=1e-3)
         check_range("continuation.start_offset", self.start_offset, above=0.0, below=0.5)
         check_range("continuation.locate_tolerance", self.locate_tolerance, above=0.0, below=1e-2)

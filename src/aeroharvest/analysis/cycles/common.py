@@ -111,11 +111,23 @@ class CycleSettings:
             )
         check_range("lco.shoot_from", self.shoot_from, above=0.0, below=1.0)
         check_range("lco.chunk", self.chunk, above=0.0)
-        check_range("lco.max_time", self.max_time, at_least=self.chunk, at_most=MAX_TIME)
+        check_range(
+            "lco.max_time",
+            self.max_time,
+            at_least=self.chunk,
+            at_most=MAX_TIME,
+            meaning="no shorter than lco.chunk",
+        )
         check_range("lco.decay_floor", self.decay_floor, above=0.0)
         check_range("lco.shooting_tol", self.shooting_tol, above=0.0)
         check_range("lco.steps_per_cycle", self.steps_per_cycle, at_least=16)
-        check_range("lco.segments", self.segments, at_least=1, at_most=self.steps_per_cycle)
+        check_range(
+            "lco.segments",
+            self.segments,
+            at_least=1,
+            at_most=self.steps_per_cycle,
+            meaning="at most lco.steps_per_cycle",
+        )
         check_choice("lco.tableau", self.tableau, tuple(TABLEAUS))
 
     def shooting_settings(self) -> ShootingSettings:

@@ -66,7 +66,12 @@ class FlutterSettings:
 
     def __post_init__(self) -> None:
         check_range("flutter.min_speed", self.min_speed, above=0.0)
-        check_range("flutter.max_speed", self.max_speed, above=self.min_speed)
+        check_range(
+            "flutter.max_speed",
+            self.max_speed,
+            above=self.min_speed,
+            meaning="above flutter.min_speed",
+        )
         check_range("flutter.step", self.step, above=0.0, at_most=0.5)
         check_range("flutter.rtol", self.rtol, above=0.0, below=1e-3)
         if not isinstance(self.compare_theodorsen, bool):

@@ -16,6 +16,7 @@ without it an unstable equilibrium reached from rest would take unbounded time t
 from __future__ import annotations
 
 import json
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -29,7 +30,7 @@ from aeroharvest.integrators import IntegratorSettings
 from aeroharvest.integrators.driver import MAX_TIME
 from aeroharvest.model import AeroelasticSystem, Case
 from aeroharvest.model.case import check_case
-from aeroharvest.processes import stop_at_safe_points
+from aeroharvest.processes import Interrupted, stop_at_safe_points
 from aeroharvest.results import Outcome
 from aeroharvest.status import MarchStatus, RunStatus
 from aeroharvest.validation import ParameterError, check_range
@@ -73,7 +74,13 @@ class MarchSettings:
 
     def __post_init__(self) -> None:
         check_range("march.settle_time", self.settle_time, above=0.0, at_most=MAX_TIME)
-        check_range("march.window", self.window, above=0.0, below=self.settle_time)
+        check_range(
+            "march.window",
+            self.window,
+            above=0.0,
+            below=self.settle_time,
+            meaning="shorter than march.settle_time",
+        )
         check_range("march.start_amplitude", self.start_amplitude, above=0.0)
         check_range("march.displacement_bound", self.displacement_bound, above=0.0)
         if not isinstance(self.integrator, IntegratorSettings):
@@ -206,7 +213,78 @@ def _amplitude(run: TimeHistory, index: int, window: float) -> float:
     return float(0.5 * (highs.max() - lows.min()))
 
 
-def march(case: Case, speeds, settings: MarchSettings | None = None, progress=None) -> Hysteresis:
+@dataclass(frozen=True, eq=False)
+class MarchRun:
+    """One run of a march, as a resume needs it: the speed's ``index``, the run's ``status``, the
+    settled amplitudes of ``h`` (``amplitude``) and ``alpha`` (``pitch``) (nan unless it
+    completed) and the ``state`` the next run starts from."""
+
+    index: int
+    status: RunStatus
+    amplitude: float
+    pitch: float
+    state: np.ndarray
+
+
+def _replayed(done: Sequence[MarchRun], speeds: np.ndarray) -> list[MarchRun]:
+    """The runs of a resume, checked to be the first ones of the march, in order."""
+    order = [*range(len(speeds)), *range(len(speeds) - 1, -1, -1)]
+    runs = list(done)
+    if len(runs) > len(order) or any(
+        not isinstance(r, MarchRun) or r.index != order[step] for step, r in enumerate(runs)
+    ):
+        raise ParameterError(
+            "done must be the first runs of the same march, in order (up, then down)",
+            field="done",
+        )
+    return runs
+
+
+def _make_runs(order, start: np.ndarray, made: list, run_at, keep, progress):
+    """The runs of ``order`` after those in ``made`` (a resume), appended to it, each from the
+    state the one before left, until a signal; the
+    :class:`~aeroharvest.processes.SafePoints` that says whether one came."""
+    # Ctrl-C (and, from the command line, SIGTERM) stops the march between two runs
+    with stop_at_safe_points() as stop:
+        state = made[-1].state if made else start
+        if made:
+            stop.keeping()
+        for k in order[len(made) :]:
+            if stop.requested:
+                break
+            try:
+                made.append(run_at(k, state))
+            except Interrupted:  # the signal stopped the run in progress: it is not kept
+                break
+            state = made[-1].state
+            if keep is not None:
+                keep(made[-1])
+            stop.keeping()  # a run is made
+            if progress is not None:
+                progress(len(made), len(order))
+    return stop
+
+
+def _gathered(runs: Sequence[MarchRun], size: int) -> tuple[np.ndarray, list]:
+    """The amplitudes and statuses of one direction, by speed; a run not made is nan and
+    ``interrupted``."""
+    amplitudes = np.full(size, np.nan)
+    statuses: list[RunStatus | MarchStatus] = [MarchStatus.INTERRUPTED] * size
+    for r in runs:
+        amplitudes[r.index] = r.amplitude
+        statuses[r.index] = r.status
+    return amplitudes, statuses
+
+
+def march(
+    case: Case,
+    speeds,
+    settings: MarchSettings | None = None,
+    progress=None,
+    *,
+    done: Sequence[MarchRun] = (),
+    keep: Callable[[MarchRun], None] | None = None,
+) -> Hysteresis:
     """Sweep ``speeds`` up, each run from the last one's final state, then back down.
 
     Parameters
@@ -221,6 +299,11 @@ def march(case: Case, speeds, settings: MarchSettings | None = None, progress=No
         Settling time, window and integrator (:class:`MarchSettings`).
     progress : callable, optional
         Called with ``(done, total)`` after each run.
+    done : sequence of MarchRun, optional
+        The first runs, already made (those an interrupted march of the same inputs kept): a
+        resume, which makes only the rest and gives the same numbers as a march never stopped.
+    keep : callable, optional
+        Called with each new :class:`MarchRun` as it is made (the command line's journal).
 
     Returns
     -------
@@ -257,51 +340,42 @@ def march(case: Case, speeds, settings: MarchSettings | None = None, progress=No
     pitches: list[tuple[float, float]] = []  # (speed, pitch amplitude) of the settled runs
     start, how = start_state(case, float(speeds[0]))
     total = 2 * len(speeds)
-    done = 0
+    made = _replayed(done, speeds)
 
-    def sweep(order, state, stop):
-        amplitudes = np.full(len(speeds), np.nan)
-        # a run a signal kept from being made: "interrupted" (its amplitude nan)
-        statuses: list[RunStatus | MarchStatus] = [MarchStatus.INTERRUPTED] * len(speeds)
-        nonlocal done
-        for k in order:
-            if stop.requested:
-                break
-            run = simulate(
-                case,
-                speed=float(speeds[k]),
-                t_end=settings.settle_time,
-                integrator=settings.integrator,
-                displacement_bound=settings.displacement_bound,
-                initial_state=state,
-            )
-            statuses[k] = run.status
-            if run.success:
-                amplitudes[k] = _amplitude(run, index, settings.window)
-                pitches.append((float(speeds[k]), _amplitude(run, alpha, settings.window)))
-                state = run.y[-1].copy()
-                if amplitudes[k] < settings.start_amplitude:  # at rest: the noise floor
-                    state = critical_perturbation(case, float(speeds[k]), settings.start_amplitude)
-            else:  # unbounded: go on from a small perturbation of the equilibrium
+    def run_at(k: int, state: np.ndarray) -> MarchRun:
+        run = simulate(
+            case,
+            speed=float(speeds[k]),
+            t_end=settings.settle_time,
+            integrator=settings.integrator,
+            displacement_bound=settings.displacement_bound,
+            initial_state=state,
+        )
+        amplitude = pitch = np.nan
+        if run.success:
+            amplitude = _amplitude(run, index, settings.window)
+            pitch = _amplitude(run, alpha, settings.window)
+            state = run.y[-1].copy()
+            if amplitude < settings.start_amplitude:  # at rest: the noise floor
                 state = critical_perturbation(case, float(speeds[k]), settings.start_amplitude)
-            done += 1
-            stop.keeping()  # a run is made
-            if progress is not None:
-                progress(done, total)
-        return amplitudes, statuses, state
+        else:  # unbounded: go on from a small perturbation of the equilibrium
+            state = critical_perturbation(case, float(speeds[k]), settings.start_amplitude)
+        return MarchRun(index=k, status=run.status, amplitude=amplitude, pitch=pitch, state=state)
 
-    # Ctrl-C (and, from the command line, SIGTERM) stops the march between two runs
-    with stop_at_safe_points() as stop:
-        up, up_status, state = sweep(range(len(speeds)), start, stop)
-        down, down_status, _ = sweep(range(len(speeds) - 1, -1, -1), state, stop)
+    order = [*range(len(speeds)), *range(len(speeds) - 1, -1, -1)]  # up, then down
+    stop = _make_runs(order, start, made, run_at, keep, progress)
+    count = len(made)
+    up, up_status = _gathered(made[: len(speeds)], len(speeds))
+    down, down_status = _gathered(made[len(speeds) :], len(speeds))
+    pitches = [(float(speeds[r.index]), r.pitch) for r in made if r.status == RunStatus.COMPLETED]
     status = MarchStatus.SWEPT
     message = f"swept up {how}, then down from the last state"
     found = branch_warning(case, [u for u, _ in pitches], [a for _, a in pitches])
     warnings = () if found is None else (found.replace("points (parameter", "runs (speed"),)
-    if stop.requested and done < total:
+    if stop.requested and count < total:
         status = MarchStatus.INTERRUPTED
         message = (
-            f"interrupted by {stop.signal_name} after {done} of {total} runs (up {how}, then "
+            f"interrupted by {stop.signal_name} after {count} of {total} runs (up {how}, then "
             f"down): the runs not made are nan, status {status.value!r}; {status.hint}"
         )
     answered = (RunStatus.COMPLETED, RunStatus.OUT_OF_BOUNDS)  # past the bound: unbounded

@@ -63,7 +63,13 @@ class ResponseSettings:
         check_bool("response.fma", self.fma)
         check_range("response.t_end", self.t_end, above=0.0)
         check_range("response.dt", self.dt, above=0.0)
-        check_range("response.window", self.window, above=0.0, at_most=self.t_end)
+        check_range(
+            "response.window",
+            self.window,
+            above=0.0,
+            at_most=self.t_end,
+            meaning="no longer than response.t_end",
+        )
         for name in ("t_end", "window"):
             steps = getattr(self, name) / self.dt
             if abs(steps - round(steps)) > 1e-9 * steps:

@@ -33,7 +33,7 @@ from aeroharvest.integrators import IntegratorSettings
 from aeroharvest.integrators.driver import MAX_TIME, steps_for
 from aeroharvest.model import Case
 from aeroharvest.model.case import check_case
-from aeroharvest.processes import stop_at_safe_points
+from aeroharvest.processes import Interrupted, stop_at_safe_points
 from aeroharvest.results import Outcome, scalar_dataset
 from aeroharvest.status import RunStatus, SearchStatus
 from aeroharvest.validation import ParameterError, check_range
@@ -89,7 +89,12 @@ class SearchSettings:
         check_range("search.t_end", self.t_end, above=0.0, at_most=MAX_TIME)
         check_range("search.start_speed", self.start_speed, above=0.0)
         check_range("search.speed_step", self.speed_step, above=0.0)
-        check_range("search.max_speed", self.max_speed, above=self.start_speed)
+        check_range(
+            "search.max_speed",
+            self.max_speed,
+            above=self.start_speed,
+            meaning="above search.start_speed",
+        )
         check_range("search.speed_tol", self.speed_tol, above=0.0)
         if not isinstance(self.relative, bool):
             raise ParameterError(f"search.relative = {self.relative!r} must be true or false")
@@ -314,7 +319,10 @@ def nonlinear_flutter_search(
         try:
             speed = next(steps)
             while not stop.requested:
-                e = peak_objective(case, speed, settings)
+                try:
+                    e = peak_objective(case, speed, settings)
+                except Interrupted:  # the signal stopped the run in progress: it is not kept
+                    break
                 evaluations.append(e)
                 stop.keeping()
                 if progress is not None:

@@ -22,6 +22,7 @@ STATUS_NAMES = {
     kernels.OUT_OF_BOUNDS: RunStatus.OUT_OF_BOUNDS,
     kernels.MAX_STEPS: RunStatus.MAX_STEPS,
     kernels.STEP_TOO_SMALL: RunStatus.STEP_TOO_SMALL,
+    kernels.STOPPED: RunStatus.INTERRUPTED,
 }
 
 #: Default bound on |h| (semichords) and |alpha| (rad): past it the motion is taken as unbounded.

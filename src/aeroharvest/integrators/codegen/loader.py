@@ -35,7 +35,7 @@ from aeroharvest.integrators.codegen.trajectory import (
 from aeroharvest.integrators.tableaus import Tableau
 from aeroharvest.integrators.vector_field import VectorField
 
-GENERATOR_VERSION = 5  # 5: multi-state terms, variational/shooting/moments kernels
+GENERATOR_VERSION = 6  # 5: multi-state terms, variational/shooting/moments kernels; 6: stop flag
 
 log = logging.getLogger("aeroharvest.integrators")
 

@@ -32,21 +32,36 @@ from aeroharvest.integrators.codegen.steps import (
     start_lines,
     step_lines,
 )
+from aeroharvest.integrators.kernels import POLL_STEPS, STOPPED
 from aeroharvest.integrators.tableaus import Tableau
 from aeroharvest.integrators.vector_field import VectorField
+
+#: The import of the stop flag's reader, in the kernels that poll it.
+STOP_IMPORT = "from aeroharvest.integrators.stop_flag import requested as stop_requested"
+
+
+def poll_lines(indent: str, counter: str) -> list[str]:
+    """Every :data:`~aeroharvest.integrators.kernels.POLL_STEPS` counts of ``counter``: status
+    ``STOPPED`` if ``stop`` holds a SIGINT or SIGTERM."""
+    return [
+        f"{indent}if {counter} % {POLL_STEPS} == 0 and stop_requested(stop):",
+        f"{indent}    status = {STOPPED}",
+    ]
 
 
 def fixed_step_source(
     tableau: Tableau, field: VectorField, cache: bool = True, derivatives: bool = True
 ) -> str:
     """Source of ``integrate(matrix, vectors, parameters, y_start, t0, dt, n_steps, save_every,
-    bound) -> (ts, ys, fs, status, saved)``.
+    bound, stop) -> (ts, ys, fs, status, saved)``.
 
     Saves ``t, y, f(y)`` every ``save_every`` steps, at the start, at the last step and where a
     run stops early; only the first ``saved`` rows are meaningful. Without ``derivatives`` only
     ``t, y`` are kept (``fs`` is empty): the slopes are the same bits from
     :func:`derivative_source`'s kernel when they are needed, and a long run writes half the
-    memory.
+    memory. Every :data:`~aeroharvest.integrators.kernels.POLL_STEPS` steps the run reads
+    ``stop`` (:func:`~aeroharvest.integrators.stop_flag.flag`) and ends, status ``STOPPED``, if a
+    SIGINT or SIGTERM came.
     """
     n = field.size
     names = stage_names(tableau)
@@ -70,9 +85,11 @@ def fixed_step_source(
         )
     out = [
         *HEADER,
+        STOP_IMPORT,
         "",
         decorator(cache),
-        "def integrate(matrix, vectors, parameters, y_start, t0, dt, n_steps, save_every, bound):",
+        "def integrate(matrix, vectors, parameters, y_start, t0, dt, n_steps, save_every, bound,",
+        "              stop):",
         "    n_save = (n_steps + save_every - 1) // save_every + 2",
         "    ts = np.empty(n_save)",
         f"    ys = np.empty((n_save, {n}))",
@@ -88,6 +105,7 @@ def fixed_step_source(
         *advance,
         *rhs_lines(field, "y", "f", body),
         *check_lines(n, body),
+        *poll_lines(body, "step"),
         f"{body}if step % save_every == 0 or step == n_steps or status != 0:",
         *save_lines(n, body + "    ", "saved", "t0 + step * dt", derivatives),
         f"{body}    saved += 1",
@@ -99,8 +117,8 @@ def fixed_step_source(
 
 def adaptive_source(tableau: Tableau, field: VectorField, cache: bool = True) -> str:
     """Source of ``integrate(matrix, vectors, parameters, y_start, t0, t_end, rtol, atol,
-    first_step, max_step, max_steps, bound) -> (ts, ys, fs, status, saved, rejected)`` for an
-    embedded pair; saves every accepted step.
+    first_step, max_step, max_steps, bound, stop) -> (ts, ys, fs, status, saved, rejected)`` for an
+    embedded pair; saves every accepted step, and reads ``stop`` as the fixed-step kernel does.
 
     Step control as in Hairer, Norsett & Wanner (I, II.4): the error norm of :func:`error_norm_lines`
     (the RMS of ``e_i / (atol + rtol max(|y_i|, |z_i|))``, or DOP853's combined estimate). Without
@@ -142,6 +160,7 @@ def adaptive_source(tableau: Tableau, field: VectorField, cache: bool = True) ->
         new_slope = rhs_lines(field, "y", "f", inner)
     out = [
         *HEADER,
+        STOP_IMPORT,
         "",
         decorator(cache),
         "def _grow(array, rows):",
@@ -152,7 +171,7 @@ def adaptive_source(tableau: Tableau, field: VectorField, cache: bool = True) ->
         "",
         decorator(cache),
         "def integrate(matrix, vectors, parameters, y_start, t0, t_end, rtol, atol, first_step,",
-        "              max_step, max_steps, bound):",
+        "              max_step, max_steps, bound, stop):",
         "    capacity = 1024",
         "    ts = np.empty(capacity)",
         f"    ys = np.empty((capacity, {n}))",
@@ -168,7 +187,12 @@ def adaptive_source(tableau: Tableau, field: VectorField, cache: bool = True) ->
         "    min_step = 1e-12 * max(1.0, abs(t_end))",
         *controller.setup_lines(),
         "    steps = 0",
+        "    tries = 0",
         "    while status == 0 and t < t_end:",
+        f"{body}tries += 1",
+        *poll_lines(body, "tries"),
+        f"{body}if status != 0:",
+        f"{body}    break",
         f"{body}if steps >= max_steps:",
         f"{body}    status = 3",
         f"{body}    break",

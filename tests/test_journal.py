@@ -1,0 +1,71 @@
+"""The journal of a long command's finished steps (``OUT.steps``): kept as made, read back after a
+kill (a torn last record dropped), never another computation's, never a way to run code."""
+
+from __future__ import annotations
+
+import os
+import pickle
+
+import numpy as np
+import pytest
+
+from aeroharvest.journal import Journal, identity_of
+from aeroharvest.validation import ParameterError
+
+
+def test_steps_are_read_back_and_a_torn_last_one_is_dropped(tmp_path):
+    journal = Journal(tmp_path / "r.nc", identity_of("march", [1.0, 2.0]))
+    assert journal.path.name == "r.nc.steps" and journal.load() == []
+    journal.start()
+    journal.keep({"index": 0, "state": np.arange(3.0)})
+    journal.keep({"index": 1, "state": np.arange(3.0) + 1})
+    journal.close()
+    with open(journal.path, "ab") as stream:  # killed in the middle of a third record
+        stream.write(pickle.dumps({"index": 2})[:-3])
+    again = Journal(tmp_path / "r.nc", identity_of("march", [1.0, 2.0]))
+    records = again.load()
+    assert [r["index"] for r in records] == [0, 1]
+    np.testing.assert_array_equal(records[1]["state"], [1.0, 2.0, 3.0])
+    again.start(records)  # rewritten whole: the torn record is gone
+    again.finish()
+    assert not again.path.exists()
+
+
+def test_another_computations_journal_is_not_resumed():
+    assert identity_of("march", [1.0, 2.0]) != identity_of("march", [1.0, 2.5])
+
+
+def test_another_computations_journal_is_replaced(tmp_path):
+    first = Journal(tmp_path / "r.nc", identity_of("a"))
+    first.start()
+    first.keep(1)
+    first.close()
+    assert Journal(tmp_path / "r.nc", identity_of("b")).load() == []
+
+
+@pytest.mark.parametrize("kind", ["text", "folder", "link"])
+def test_a_file_of_the_users_at_the_journals_place_is_refused_and_kept(tmp_path, kind):
+    place = tmp_path / "r.nc.steps"
+    if kind == "text":
+        place.write_text("my notes")
+    elif kind == "folder":
+        place.mkdir()
+    else:
+        os.symlink(tmp_path / "elsewhere", place)
+    with pytest.raises(ParameterError, match="aeroharvest wrote"):
+        Journal(tmp_path / "r.nc", identity_of("a")).load()
+    assert os.path.lexists(place)
+
+
+def test_a_record_that_would_run_code_is_not_made(tmp_path):
+    class Evil:
+        def __reduce__(self):
+            return (os.system, ("echo pwned > " + str(tmp_path / "pwned"),))
+
+    journal = Journal(tmp_path / "r.nc", identity_of("a"))
+    journal.start()
+    journal.keep(7)
+    journal.keep(Evil())
+    journal.close()
+    assert Journal(tmp_path / "r.nc", identity_of("a")).load() == [7]  # read up to it
+    assert not (tmp_path / "pwned").exists()

@@ -1,0 +1,161 @@
+"""Issue 18: the compiled trajectory kernels poll a stop flag, so that SIGINT and SIGTERM stop a
+long run within a second, from Python and from every command, and never as Numba boxes results."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+import aeroharvest as ah
+from aeroharvest.integrators import integrate, kernels
+from aeroharvest.integrators.stop_flag import _NEVER, clear, flag, requested
+from aeroharvest.integrators.vector_field import VectorField
+from aeroharvest.processes import Interrupted, stop_at_safe_points
+
+OSCILLATOR = VectorField(matrix=np.array([[0.0, 1.0], [-1.0, -1e-9]]))
+
+
+def kill_later(delay: float, number: int = signal.SIGINT) -> subprocess.Popen:
+    """Send ``number`` to this process after ``delay`` s, from another process: a thread of this
+    one could not run while a compiled kernel holds the interpreter."""
+    return subprocess.Popen(["sh", "-c", f"sleep {delay}; kill -{number} {os.getpid()}"])
+
+
+def test_only_sigint_and_sigterm_in_the_flag_ask_a_kernel_to_stop():
+    written = np.zeros(64, dtype=np.uint8)
+    assert not requested(written)
+    written[0] = signal.SIGWINCH  # a program's own signal, with a Python handler
+    assert not requested(written)
+    written[1] = signal.SIGINT
+    assert requested(written)
+    written[1] = signal.SIGTERM
+    assert requested(written)
+    written[:] = 0
+    written[9] = signal.SIGINT  # past the first word: read only while the words before are used
+    assert not requested(written)
+    written[:9] = signal.SIGUSR1
+    assert requested(written)
+
+
+def test_the_flag_is_the_wakeup_file_and_is_cleared():
+    stop = flag()
+    assert stop is flag() and stop is not _NEVER  # the main thread of a plain interpreter
+    caught = []
+    previous = signal.signal(signal.SIGUSR1, lambda number, _frame: caught.append(number))
+    try:
+        clear()
+        os.kill(os.getpid(), signal.SIGUSR1)
+        os.kill(os.getpid(), signal.SIGINT)  # noted by the handler below, written to the flag
+    except KeyboardInterrupt:
+        pass
+    finally:
+        signal.signal(signal.SIGUSR1, previous)
+    assert list(stop[:2]) == [signal.SIGUSR1, signal.SIGINT] and requested(stop)
+    clear()
+    assert not stop.any() and not requested(stop)
+
+
+@pytest.mark.parametrize("method", ["rk4", "rkf45", "dop853"])
+def test_a_signal_stops_a_long_run_inside_safe_points_within_a_second(method):
+    # hours of steps (the adaptive ones limited to about 6 s and 1 GB, should the flag fail)
+    options = {"dt": 0.05} if method == "rk4" else {"rtol": 1e-10, "max_steps": 2 * 10**7}
+    extra = {"save_every": 10**6, "t_end": 1e12} if method == "rk4" else {"t_end": 1e6}
+    integrate(OSCILLATOR, np.array([1.0, 0.0]), t_end=1.0, method=method, **options)  # compiled
+    with stop_at_safe_points() as stop:
+        stop.keeping()
+        killer = kill_later(0.5)
+        start = time.monotonic()
+        with pytest.raises(Interrupted) as raised:
+            integrate(OSCILLATOR, np.array([1.0, 0.0]), method=method, **options, **extra)
+        elapsed = time.monotonic() - start
+        killer.wait()
+    assert raised.value.signal_number == signal.SIGINT and stop.requested
+    assert elapsed < 2.0, f"stopped {elapsed:.2f} s after the start (the signal at 0.5 s)"
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_a_signal_with_a_programs_own_handler_does_not_stop_a_run():
+    caught = []
+    previous = signal.signal(signal.SIGUSR1, lambda number, _frame: caught.append(number))
+    try:
+        killer = kill_later(0.2, signal.SIGUSR1)
+        run = integrate(
+            OSCILLATOR, np.array([1.0, 0.0]), t_end=2e6, method="rk4", dt=0.05, save_every=10**5
+        )  # fmt: skip; about a second of steps
+        killer.wait()
+    finally:
+        signal.signal(signal.SIGUSR1, previous)
+    assert run.status == kernels.SUCCESS and run.t[-1] == 2e6
+    assert caught == [signal.SIGUSR1]  # delivered once the kernel had returned
+
+
+def test_ctrl_c_in_a_long_simulate_from_python_is_a_clean_keyboard_interrupt():
+    # Python's own handler raises after the kernel has stopped and returned: before, the kernel
+    # ran to its end and the exception, raised as Numba boxed the results, became a SystemError
+    script = textwrap.dedent(
+        """
+        import os, signal, subprocess, time
+        import aeroharvest as ah
+        from aeroharvest import presets
+        case = presets.seed_quasi_steady()
+        ah.simulate(case, speed=2.1, t_end=10.0)
+        subprocess.Popen(["sh", "-c", f"sleep 1; kill -INT {os.getpid()}"])
+        start = time.monotonic()
+        try:
+            ah.simulate(case, speed=2.1, t_end=1e9, save_every=10**6)
+        except KeyboardInterrupt as exc:
+            print(type(exc).__name__, round(time.monotonic() - start, 1))
+        """
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=120)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    name, seconds = done.stdout.split()
+    assert name == "KeyboardInterrupt" and float(seconds) < 3.0, done.stdout
+    assert "SystemError" not in done.stderr and "Traceback" not in done.stderr
+
+
+def test_a_signal_stops_a_march_inside_its_run_and_keeps_the_runs_made(seed_qs):
+    # issue 18: the run in progress was finished first (one run: unbounded with a long --settle)
+    settings = ah.MarchSettings(settle_time=1e9, window=50.0)
+    killers = []
+
+    def progress(done, _total):
+        if done == 1:
+            killers.append(kill_later(0.5))
+
+    short = ah.MarchSettings(settle_time=300.0, window=50.0)
+    first = ah.march(seed_qs, [2.1, 2.2], short)
+    assert first.success
+    start = time.monotonic()
+    with pytest.MonkeyPatch.context() as patch:
+        # the first run is short, the next one would take hours
+        import aeroharvest.analysis.time.march as march_module
+
+        made = []
+        real = march_module.simulate
+
+        def simulate(case, **options):
+            made.append(options["t_end"])
+            if len(made) == 1:
+                options["t_end"] = short.settle_time
+            else:  # about 1,000 s of RK4 steps, kept every millionth
+                options["save_every"] = 10**6
+            return real(case, **options)
+
+        patch.setattr(march_module, "simulate", simulate)
+        part = ah.march(seed_qs, [2.1, 2.2], settings, progress=progress)
+    elapsed = time.monotonic() - start
+    for killer in killers:
+        killer.wait()
+    assert part.status == "interrupted" and len(made) == 2
+    assert part.message.startswith("interrupted by SIGINT after 1 of 4 runs")
+    assert part.up[0] == first.up[0] and np.isnan(part.up[1])
+    assert elapsed < 10.0
