@@ -69,3 +69,51 @@ def test_a_record_that_would_run_code_is_not_made(tmp_path):
     journal.close()
     assert Journal(tmp_path / "r.nc", identity_of("a")).load() == [7]  # read up to it
     assert not (tmp_path / "pwned").exists()
+
+
+def test_a_planted_pickle_is_refused_before_anything_is_unpickled(tmp_path):
+    # the red team's: a pickle in the journal's place that calls numpy's runstring (exec)
+    import numpy.testing._private.utils as utils
+
+    class Planted:
+        def __reduce__(self):
+            return (utils.runstring, (f"open({str(tmp_path / 'pwned')!r}, 'w')", {}))
+
+    (tmp_path / "r.nc.steps").write_bytes(pickle.dumps(Planted()))
+    with pytest.raises(ParameterError, match="not a journal aeroharvest wrote"):
+        Journal(tmp_path / "r.nc", identity_of("a")).load()
+    journal = Journal(tmp_path / "r.nc", identity_of("a"))
+    (tmp_path / "r.nc.steps").write_bytes(journal._header() + pickle.dumps(Planted()))
+    assert journal.load() == []  # the record is not made: read as a torn one
+    assert not (tmp_path / "pwned").exists()
+
+
+def test_a_journal_is_made_at_its_first_step_and_locked_while_in_use(tmp_path):
+    journal = Journal(tmp_path / "r.nc", identity_of("a")).start()
+    assert not journal.path.exists()  # nothing kept yet: no file
+    with pytest.raises(ParameterError, match="in use by another run"):
+        Journal(tmp_path / "r.nc", identity_of("a")).start()
+    journal.keep(1)
+    journal.close()
+    assert journal.path.exists() and not journal.finished
+    second = Journal(tmp_path / "r.nc", identity_of("a"))
+    assert second.load() == [1]
+    assert second.load(fresh=True) == []  # --force: a run anew, after the same checks
+    second.start().finish()
+    assert not second.path.exists() and second.finished
+
+
+def test_force_does_not_remove_a_users_file_at_the_journals_place(tmp_path):
+    (tmp_path / "r.nc.steps").write_text("my precious notes")
+    with pytest.raises(ParameterError, match="--force does not remove it"):
+        Journal(tmp_path / "r.nc", identity_of("a")).load(fresh=True)
+    assert (tmp_path / "r.nc.steps").read_text() == "my precious notes"
+
+
+def test_a_journal_of_other_inputs_is_replaced_and_said(tmp_path):
+    said = []
+    first = Journal(tmp_path / "r.nc", identity_of("a")).start()
+    first.keep(1)
+    first.close()
+    other = Journal(tmp_path / "r.nc", identity_of("b"), notify=said.append)
+    assert other.load() == [] and "other inputs" in said[0]

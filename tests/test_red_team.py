@@ -427,3 +427,79 @@ def test_progress_is_drawn_on_a_terminal_that_reports_no_size():
     os.close(master)
     assert process.wait(timeout=30) == 0
     assert b"zero-size:" in seen and b"3/3" in seen, seen
+
+
+@pytest.mark.parametrize(("written", "said"), [("true", "a boolean"), ("1979-05-27", "a date")])
+def test_a_toml_boolean_or_date_is_shown_as_the_file_writes_it(tmp_path, written, said):
+    # it said "structure.beta = True" and "datetime.date(1979, 5, 27)": Python's reprs
+    text = run("show", "seed-quasi-steady", "--toml").output
+    lines = [f"beta = {written}" if line.startswith("beta = ") else line
+             for line in text.splitlines()]  # fmt: skip
+    case = tmp_path / "typed.toml"
+    case.write_text("\n".join(lines) + "\n")
+    assert_refused(run("show", case), f"structure.beta = {written} is {said}")
+
+
+# --- the third campaign (on this stop's own fixes) ---------------------------------------------
+
+
+MARCH = ["march", "seed-quasi-steady", "--speeds", "1.9:2.1:40", "--settle", "300", "--window",
+         "50"]  # fmt: skip
+
+
+@pytest.mark.parametrize("kind", ["folder", "file"])
+def test_force_neither_breaks_on_nor_removes_a_users_file_at_the_journals_place(tmp_path, kind):
+    # --force with a folder r.nc.steps gave an IsADirectoryError traceback; a file was deleted
+    place = tmp_path / "r.nc.steps"
+    if kind == "folder":
+        place.mkdir()
+    else:
+        place.write_text("my precious notes")
+    assert_refused(run(*MARCH, "--out", tmp_path / "r.nc", "--force"), "--force does not remove it")
+    assert place.is_dir() if kind == "folder" else place.read_text() == "my precious notes"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.nc.steps"]
+
+
+def test_a_second_run_on_the_same_output_is_refused_while_the_first_runs(tmp_path):
+    args = [sys.executable, "-m", "aeroharvest", *MARCH[:3], "1.9:2.1:4000", *MARCH[4:],
+            "--out", "r.nc"]  # fmt: skip
+    first = subprocess.Popen(args, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 60
+        while not (tmp_path / "r.nc.steps").exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        second = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    finally:
+        first.send_signal(signal.SIGINT)
+        first.communicate(timeout=60)
+    assert second.returncode == 2, second.stderr
+    assert "in use by another run" in second.stderr and "resuming" not in second.stderr
+
+
+@pytest.mark.parametrize("command", ["simulate-scipy", "march-first-run"])
+def test_a_signal_stops_what_had_no_stop_before(tmp_path, command):
+    # scipy-dop853 ran on for 10 minutes after SIGINT; a march's first long run died silently
+    args = {
+        "simulate-scipy": ["simulate", "seed-quasi-steady", "--speed", "2.1", "--t-end",
+                           "3000000", "--method", "scipy-dop853"],
+        "march-first-run": ["march", "seed-quasi-steady", "--speeds", "1.9:2.1:5", "--settle",
+                            "600000", "--out", "m.nc"],
+    }[command]  # fmt: skip
+    proc = subprocess.Popen([sys.executable, "-m", "aeroharvest", *args], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    time.sleep(4.0)  # inside a run by now (minutes of work in all)
+    assert proc.poll() is None, proc.communicate()
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert time.monotonic() - sent < 3.0
+    assert proc.returncode == 130 and "Traceback" not in stderr, stderr
+    if command == "simulate-scipy":
+        assert "stopped by SIGINT before simulate finished: nothing was written" in stderr
+        assert list(tmp_path.iterdir()) == []
+    else:  # in the middle of a run of seconds: stopped there, the runs before it kept
+        import re
+
+        made = int(re.search(r"interrupted by SIGINT after (\d+) of 10 runs", stdout).group(1))
+        kept = ["m.nc.steps"] if made else []  # no empty journal
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["m.nc", *kept]

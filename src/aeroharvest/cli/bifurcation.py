@@ -20,11 +20,10 @@ from aeroharvest.cli.settings import apply_settings, setting_option
 from aeroharvest.cli.support import (
     check_out,
     check_speed,
-    close_journal,
     exit_with_status,
     force_option,
-    journal_of,
     netcdf_out,
+    run_kept,
     status_text,
     user_errors,
     whole,
@@ -281,8 +280,6 @@ def boundary(case, assignments, no_harvester, second, points, folds, out, force,
     import numpy as np
 
     from aeroharvest.analysis.bifurcation.boundary import hopf_boundary
-    from aeroharvest.display import progress_bar
-    from aeroharvest.storage import write_dataset
 
     if "=" not in second:
         raise ParameterError(
@@ -298,22 +295,16 @@ def boundary(case, assignments, no_harvester, second, points, folds, out, force,
     _check_values(resolved, key.strip(), (low, high), "--param", None)
     check_work(boundary_work(resolved, points, folds))
     values = np.linspace(low, high, points)
-    journal, done = journal_of(out, force, ("boundary", resolved, key.strip(), values, folds))
-    with progress_bar(total=points, initial=len(done), desc="boundary", unit="point") as bar:
-        result = hopf_boundary(
-            resolved,
-            key.strip(),
-            values,
-            folds=folds,
-            progress=lambda done, total: bar.update(),
-            done=done,
-            keep=None if journal is None else journal.keep,
-        )
-    if out is not None:
-        with whole():
-            write_dataset(result.to_xarray(), out)
-        click.echo(f"wrote {out}", err=as_json)
-    close_journal(journal, result.status == "interrupted")
+    result = run_kept(
+        out,
+        force,
+        ("boundary", resolved, key.strip(), values, folds),
+        {"total": points, "desc": "boundary", "unit": "point"},
+        lambda progress, done, keep: hopf_boundary(
+            resolved, key.strip(), values, folds=folds, progress=progress, done=done, keep=keep
+        ),
+        as_json,
+    )
     if as_json:
         echo_json(result.to_dict())
         exit_with_status(result.status)

@@ -91,6 +91,15 @@ def user_errors(command):
     return wrapper
 
 
+def _flush() -> None:
+    """What was printed, out now: a signal as the process ends (Python's handlers are gone then)
+    must not take a result that waited in a buffer."""
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:  # the reader went away: said at the exit (141)
+        pass
+
+
 def _with_late_signals(command, args, kwargs):
     """Run ``command``; a signal noted while its result was printed or written (a long analysis
     holds SIGINT and SIGTERM until its next safe point, and the output can block on a full pipe)
@@ -99,8 +108,11 @@ def _with_late_signals(command, args, kwargs):
 
     code: object = 0
     try:
-        return command(*args, **kwargs)
+        result = command(*args, **kwargs)
+        _flush()
+        return result
     except SystemExit as exc:
+        _flush()
         code = exc.code
         raise
     except Interrupted:  # stopped before its result: said by the caller
@@ -276,8 +288,8 @@ class Commands(click.Group):
             fail(f"{exc.format_message().rstrip('.')}{where}", exc.exit_code)
         except click.ClickException as exc:
             fail(exc.format_message(), exc.exit_code)
-        except click.exceptions.Abort:
-            click.echo("aborted", err=True)
+        except click.exceptions.Abort:  # Click's word for a Ctrl-C while it parses
+            click.echo("stopped by SIGINT (Ctrl-C) before any work", err=True)
             sys.exit(130)
         except OSError as exc:  # the output cannot be written: a full disk (> /dev/full)...
             if exc.errno not in (errno.ENOSPC, errno.EIO, errno.EBADF):
@@ -373,34 +385,59 @@ class SettingOption(click.Option):
         return super().get_help_record(ctx)
 
 
-def journal_of(out, force: bool, inputs: tuple):
-    """The journal of a command writing ``out`` (none without one) and the steps an interrupted
-    run of the same inputs kept there (none with ``--force``: a run anew)."""
+@contextlib.contextmanager
+def kept_steps(out, force: bool, inputs: tuple):
+    """Inside, the journal of a command writing ``out`` (None without one), locked for this run,
+    and the steps an interrupted run of the same inputs kept there (none with ``--force``: a run
+    anew): yields ``(journal, done)``. The command calls ``journal.finish()`` once its result is
+    complete; otherwise the journal is kept, and said, for the next run to resume."""
     if out is None:
-        return None, []
+        yield None, []
+        return
     from aeroharvest.journal import Journal, identity_of
     from aeroharvest.model.keys import case_to_table
 
     command, case, *rest = inputs
-    journal = Journal(out, identity_of(command, case_to_table(case), *rest))
-    done = [] if force else journal.load()
+    journal = Journal(
+        out,
+        identity_of(command, case_to_table(case), *rest),
+        what=f"--out {str(out)!r}",
+        notify=lambda message: click.echo(message, err=True),
+    )
+    done = journal.load(fresh=force)
+    journal.start(done)
     if done:
         click.echo(
             f"resuming: {len(done)} steps kept by an interrupted run in {journal.path}", err=True
         )
-    journal.start(done)
-    return journal, done
-
-
-def close_journal(journal, interrupted: bool) -> None:
-    """Keep the journal of an interrupted run (said), remove that of a finished one."""
-    if journal is None:
-        return
-    if interrupted:
+    try:
+        yield journal, done
+    finally:
+        kept = journal.path.exists() and not journal.finished
         journal.close()
-        click.echo(
-            f"the steps made are kept in {journal.path}: run the same command again to resume",
-            err=True,
-        )
-    else:
-        journal.finish()
+        if kept:
+            click.echo(
+                f"the steps made are kept in {journal.path}: run the same command again to resume",
+                err=True,
+            )
+
+
+def run_kept(out, force: bool, inputs: tuple, bar: dict, compute, as_json: bool = False):
+    """``compute(progress, done, keep)`` with its steps kept (:func:`kept_steps`) and a progress
+    bar of ``bar`` (``total``, ``desc``, ``unit``); its result written whole to ``out`` (said on
+    stderr with ``as_json``), the journal removed once the result is complete; the result."""
+    from aeroharvest.display import progress_bar
+    from aeroharvest.storage import write_dataset
+
+    with kept_steps(out, force, inputs) as (journal, done):
+        with progress_bar(initial=len(done), **bar) as shown:
+            result = compute(
+                lambda *_: shown.update(), done, None if journal is None else journal.keep
+            )
+        if out is not None:
+            with whole():
+                write_dataset(result.to_xarray(), out)
+            click.echo(f"wrote {out}", err=as_json)
+        if journal is not None and result.status != "interrupted":
+            journal.finish()
+    return result

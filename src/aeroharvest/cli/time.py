@@ -22,11 +22,10 @@ from aeroharvest.cli.support import (
     check_history_memory,
     check_out,
     check_speed,
-    close_journal,
     exit_with_status,
     force_option,
-    journal_of,
     netcdf_out,
+    run_kept,
     status_text,
     user_errors,
     whole,
@@ -325,9 +324,7 @@ def march(
     """
     from aeroharvest.analysis.time.march import MarchSettings
     from aeroharvest.analysis.time.march import march as run_march
-    from aeroharvest.display import progress_bar
     from aeroharvest.integrators import IntegratorSettings
-    from aeroharvest.storage import write_dataset
     from aeroharvest.sweeps import parse_range
 
     settings = MarchSettings(
@@ -342,21 +339,16 @@ def march(
         check_speed("--speeds", float(value))
     out = netcdf_out(out)
     check_out(out, "march", force)
-    journal, done = journal_of(out, force, ("march", resolved, values, settings))
-    with progress_bar(total=2 * len(values), initial=len(done), desc="march", unit="run") as bar:
-        result = run_march(
-            resolved,
-            values,
-            settings,
-            progress=lambda done, total: bar.update(),
-            done=done,
-            keep=None if journal is None else journal.keep,
-        )
-    if out is not None:
-        with whole():
-            write_dataset(result.to_xarray(), out)
-        click.echo(f"wrote {out}", err=as_json)
-    close_journal(journal, result.status == "interrupted")
+    result = run_kept(
+        out,
+        force,
+        ("march", resolved, values, settings),
+        {"total": 2 * len(values), "desc": "march", "unit": "run"},
+        lambda progress, done, keep: run_march(
+            resolved, values, settings, progress=progress, done=done, keep=keep
+        ),
+        as_json,
+    )
     if as_json:
         echo_json(result.to_dict())
         exit_with_status(result.status)

@@ -447,7 +447,10 @@ def _integrate_scipy(field, y0, *, t_end, rtol, atol, bounds, first_step, max_st
     """SciPy's DOP853 on ``field``; a switching surface ends a segment and the run restarts on
     it, so that no step integrates across a kink."""
 
+    from aeroharvest.processes import check_stop
+
     def f(_t: float, y: np.ndarray) -> np.ndarray:
+        check_stop()  # a signal noted by the command: SciPy's loop is Python's, it stops here
         return field(y)
 
     def result(t, ys, status, message):

@@ -17,6 +17,7 @@ An unknown key, a key of another aerodynamic model, a wrong type or a value out 
 from __future__ import annotations
 
 import dataclasses
+import datetime
 import math
 from collections.abc import Mapping
 from numbers import Real
@@ -260,8 +261,14 @@ MAX_KEY_VALUE = 1e100
 
 def _check_size(key: str, value: object, source: str = "") -> None:
     """A number beyond :data:`MAX_KEY_VALUE` is refused (the model's dataclasses check the rest)."""
-    if isinstance(value, Real) and not isinstance(value, bool) and math.isfinite(float(value)):
-        if abs(float(value)) > MAX_KEY_VALUE:
+    if not isinstance(value, Real) or isinstance(value, bool):
+        return
+    try:
+        number = float(value)
+    except OverflowError:  # beyond floats: the key's own check says it is not finite
+        return
+    if math.isfinite(number):
+        if abs(number) > MAX_KEY_VALUE:
             where = f"{source}: " if source else ""
             raise ParameterError(
                 f"{where}{key} = {value!r} is too large: a case key's value is at most "
@@ -425,12 +432,29 @@ def with_values(
     return dataclasses.replace(case, **parts) if parts else case
 
 
+def _check_toml_type(key: str, value: object, source: str) -> None:
+    """A TOML boolean or date where a number is needed, said as the file writes it (``true``,
+    ``1979-05-27``), not as Python shows it (``True``, ``datetime.date(1979, 5, 27)``)."""
+    if key not in numeric_keys():
+        return
+    if isinstance(value, bool):
+        kind, text = "a boolean", "true" if value else "false"
+    elif isinstance(value, datetime.date | datetime.time):
+        kind, text = "a date or time", value.isoformat()
+    else:
+        return
+    raise ParameterError(
+        f"{source}: {key} = {text} is {kind}: a number is required", field=key, value=value
+    )
+
+
 def _check_keys(section: str, table: object, source: str) -> dict:
     if not isinstance(table, dict):
         raise ParameterError(f"{source}: [{section}] must be a table of keys, not {table!r}")
     allowed = SCHEMA[section]
     for key in table:
         _check_size(f"{section}.{key}", table[key], source)
+        _check_toml_type(f"{section}.{key}", table[key], source)
         if key not in allowed:
             raise ParameterError(
                 f"{source}: unknown key {section}.{key} = {table[key]!r}; "

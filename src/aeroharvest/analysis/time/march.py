@@ -247,8 +247,7 @@ def _make_runs(order, start: np.ndarray, made: list, run_at, keep, progress):
     # Ctrl-C (and, from the command line, SIGTERM) stops the march between two runs
     with stop_at_safe_points() as stop:
         state = made[-1].state if made else start
-        if made:
-            stop.keeping()
+        stop.keeping()  # the runs poll the stop flag: even the first one stops in time
         for k in order[len(made) :]:
             if stop.requested:
                 break

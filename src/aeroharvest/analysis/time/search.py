@@ -318,6 +318,7 @@ def nonlinear_flutter_search(
     with stop_at_safe_points() as stop:
         try:
             speed = next(steps)
+            stop.keeping()  # the runs poll the stop flag: even the first one stops in time
             while not stop.requested:
                 try:
                     e = peak_objective(case, speed, settings)
