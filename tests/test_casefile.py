@@ -70,7 +70,7 @@ def test_missing_harvester_section_is_the_2dof_section(tmp_path):
             ["aero.model", "'wagner'", "quasi-steady", "unsteady"],
         ),
         ("a = -0.25", "a = 1.5", ["aero.a", "1.5", "<= 1"]),
-        ("mu = 39.98", "mu = true", ["aero.mu", "True", "real number"]),
+        ("mu = 39.98", "mu = true", ["aero.mu = true", "a boolean", "a number is required"]),
         ("h = 0.1", "x1 = 0.1", ["initial.x1", "no state 'x1'"]),
         (
             'model = "quasi-steady"',

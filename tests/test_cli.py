@@ -240,6 +240,6 @@ def test_sweep_command_line_mistakes(tmp_path, monkeypatch):
         "--out",
         "f.nc",
     )
-    assert nothing.exit_code == 0, nothing.output
+    assert nothing.exit_code == 3, nothing.output  # every point "stable": no answer anywhere
     plotted = run("plot", "f.nc")
     assert plotted.exit_code == 2 and "no point of this sweep" in plotted.output

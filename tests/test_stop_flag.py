@@ -3,6 +3,7 @@ long run within a second, from Python and from every command, and never as Numba
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -20,12 +21,22 @@ from aeroharvest.integrators.vector_field import VectorField
 from aeroharvest.processes import Interrupted, stop_at_safe_points
 
 OSCILLATOR = VectorField(matrix=np.array([[0.0, 1.0], [-1.0, -1e-9]]))
+FAST_OSCILLATOR = VectorField(matrix=np.array([[0.0, 1.0], [-100.0, -1e-9]]))
 
 
-def kill_later(delay: float, number: int = signal.SIGINT) -> subprocess.Popen:
-    """Send ``number`` to this process after ``delay`` s, from another process: a thread of this
-    one could not run while a compiled kernel holds the interpreter."""
-    return subprocess.Popen(["sh", "-c", f"sleep {delay}; kill -{number} {os.getpid()}"])
+@contextlib.contextmanager
+def kill_later(delay: float, number: int = signal.SIGINT):
+    """Inside, ``number`` is sent to this process after ``delay`` s, from another process (a thread
+    of this one could not run while a compiled kernel holds the interpreter); at the end, the
+    signal is sent or called off, never left to arrive in another test."""
+    sender = subprocess.Popen(["sh", "-c", f"sleep {delay}; kill -{number} {os.getpid()}"])
+    try:
+        yield sender
+        sender.wait(timeout=30)
+    finally:
+        if sender.poll() is None:
+            sender.kill()
+            sender.wait()
 
 
 def test_only_sigint_and_sigterm_in_the_flag_ask_a_kernel_to_stop():
@@ -64,20 +75,20 @@ def test_the_flag_is_the_wakeup_file_and_is_cleared():
 
 @pytest.mark.parametrize("method", ["rk4", "rkf45", "dop853"])
 def test_a_signal_stops_a_long_run_inside_safe_points_within_a_second(method):
-    # hours of steps (the adaptive ones limited to about 6 s and 1 GB, should the flag fail)
+    # hours of RK4 steps; the adaptive methods' 2e7 steps (their limit, should the flag fail:
+    # 0.8 GB kept) take several seconds on a fast machine, on a mode of ten times the frequency
+    field = OSCILLATOR if method == "rk4" else FAST_OSCILLATOR
     options = {"dt": 0.05} if method == "rk4" else {"rtol": 1e-10, "max_steps": 2 * 10**7}
     extra = {"save_every": 10**6, "t_end": 1e12} if method == "rk4" else {"t_end": 1e6}
-    integrate(OSCILLATOR, np.array([1.0, 0.0]), t_end=1.0, method=method, **options)  # compiled
-    with stop_at_safe_points() as stop:
+    integrate(field, np.array([1.0, 0.0]), t_end=1.0, method=method, **options)  # compiled
+    with stop_at_safe_points() as stop, kill_later(0.3):
         stop.keeping()
-        killer = kill_later(0.5)
         start = time.monotonic()
         with pytest.raises(Interrupted) as raised:
-            integrate(OSCILLATOR, np.array([1.0, 0.0]), method=method, **options, **extra)
+            integrate(field, np.array([1.0, 0.0]), method=method, **options, **extra)
         elapsed = time.monotonic() - start
-        killer.wait()
     assert raised.value.signal_number == signal.SIGINT and stop.requested
-    assert elapsed < 2.0, f"stopped {elapsed:.2f} s after the start (the signal at 0.5 s)"
+    assert elapsed < 2.0, f"stopped {elapsed:.2f} s after the start (the signal at 0.3 s)"
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
@@ -85,14 +96,18 @@ def test_a_signal_with_a_programs_own_handler_does_not_stop_a_run():
     caught = []
     previous = signal.signal(signal.SIGUSR1, lambda number, _frame: caught.append(number))
     try:
-        killer = kill_later(0.2, signal.SIGUSR1)
-        run = integrate(
-            OSCILLATOR, np.array([1.0, 0.0]), t_end=2e6, method="rk4", dt=0.05, save_every=10**5
-        )  # fmt: skip; about a second of steps
-        killer.wait()
+        with kill_later(0.2, signal.SIGUSR1):  # within the run: seconds of steps
+            run = integrate(
+                OSCILLATOR,
+                np.array([1.0, 0.0]),
+                t_end=2e7,
+                method="rk4",
+                dt=0.05,
+                save_every=10**5,
+            )
     finally:
         signal.signal(signal.SIGUSR1, previous)
-    assert run.status == kernels.SUCCESS and run.t[-1] == 2e6
+    assert run.status == kernels.SUCCESS and run.t[-1] == 2e7
     assert caught == [signal.SIGUSR1]  # delivered once the kernel had returned
 
 
@@ -125,11 +140,11 @@ def test_ctrl_c_in_a_long_simulate_from_python_is_a_clean_keyboard_interrupt():
 def test_a_signal_stops_a_march_inside_its_run_and_keeps_the_runs_made(seed_qs):
     # issue 18: the run in progress was finished first (one run: unbounded with a long --settle)
     settings = ah.MarchSettings(settle_time=1e9, window=50.0)
-    killers = []
+    killers = contextlib.ExitStack()
 
     def progress(done, _total):
         if done == 1:
-            killers.append(kill_later(0.5))
+            killers.enter_context(kill_later(0.5))
 
     short = ah.MarchSettings(settle_time=300.0, window=50.0)
     first = ah.march(seed_qs, [2.1, 2.2], short)
@@ -153,8 +168,7 @@ def test_a_signal_stops_a_march_inside_its_run_and_keeps_the_runs_made(seed_qs):
         patch.setattr(march_module, "simulate", simulate)
         part = ah.march(seed_qs, [2.1, 2.2], settings, progress=progress)
     elapsed = time.monotonic() - start
-    for killer in killers:
-        killer.wait()
+    killers.close()
     assert part.status == "interrupted" and len(made) == 2
     assert part.message.startswith("interrupted by SIGINT after 1 of 4 runs")
     assert part.up[0] == first.up[0] and np.isnan(part.up[1])

@@ -340,9 +340,9 @@ def _stoppable(kernel, *arguments):
     from aeroharvest.integrators import stop_flag  # Numba: only once a kernel runs
     from aeroharvest.processes import check_stop, python_handlers_deferred
 
-    check_stop()  # a signal noted before the run: do not start it
     stop = stop_flag.flag()
-    stop_flag.clear()  # signals seen before now have reached their handlers
+    stop_flag.clear()  # signals seen before now have reached their handlers...
+    check_stop()  # ...and one noted there stops the run before it starts; any later is in `stop`
     with python_handlers_deferred():
         results = kernel(*arguments, stop)
     if results[3] == kernels.STOPPED:
