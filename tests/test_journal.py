@@ -3,6 +3,7 @@ kill (a torn last record dropped), never another computation's, never a way to r
 
 from __future__ import annotations
 
+import json
 import os
 import pickle
 
@@ -18,17 +19,35 @@ def test_steps_are_read_back_and_a_torn_last_one_is_dropped(tmp_path):
     assert journal.path.name == "r.nc.steps" and journal.load() == []
     journal.start()
     journal.keep({"index": 0, "state": np.arange(3.0)})
-    journal.keep({"index": 1, "state": np.arange(3.0) + 1})
+    journal.keep({"index": 1, "state": np.arange(3.0) + 1 / 3})
     journal.close()
     with open(journal.path, "ab") as stream:  # killed in the middle of a third record
-        stream.write(pickle.dumps({"index": 2})[:-3])
+        stream.write(b'{"dict":{"index":2')
     again = Journal(tmp_path / "r.nc", identity_of("march", [1.0, 2.0]))
     records = again.load()
     assert [r["index"] for r in records] == [0, 1]
-    np.testing.assert_array_equal(records[1]["state"], [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(records[1]["state"], np.arange(3.0) + 1 / 3)  # to the bit
     again.start(records)  # rewritten whole: the torn record is gone
     again.finish()
-    assert not again.path.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_records_round_trip_to_the_bit():
+    from aeroharvest.journal import decode, encode
+
+    values = [
+        np.array([[1 / 3, np.nan], [np.inf, -0.0]]),
+        np.array([1 + 2j, 1 / 7j]),
+        (1, 2.5, "x", None, True),
+    ]
+    for value in values:
+        back = decode(json.loads(json.dumps(encode(value))))
+        if isinstance(value, np.ndarray):
+            assert back.dtype == value.dtype and back.tobytes() == value.tobytes()
+        else:
+            assert back == value
+    with pytest.raises(TypeError):
+        encode(np.array([object()]))  # an array of objects is never a record
 
 
 def test_another_computations_journal_is_not_resumed():
@@ -57,21 +76,20 @@ def test_a_file_of_the_users_at_the_journals_place_is_refused_and_kept(tmp_path,
     assert os.path.lexists(place)
 
 
-def test_a_record_that_would_run_code_is_not_made(tmp_path):
-    class Evil:
-        def __reduce__(self):
-            return (os.system, ("echo pwned > " + str(tmp_path / "pwned"),))
-
+def test_a_record_that_names_another_class_is_not_made(tmp_path):
     journal = Journal(tmp_path / "r.nc", identity_of("a"))
     journal.start()
     journal.keep(7)
-    journal.keep(Evil())
     journal.close()
-    assert Journal(tmp_path / "r.nc", identity_of("a")).load() == [7]  # read up to it
-    assert not (tmp_path / "pwned").exists()
+    with open(journal.path, "ab") as stream:  # a planted record: os.system is not aeroharvest's
+        stream.write(b'{"dataclass":"os:system","fields":{}}\n')
+        stream.write(b'{"array":"object","shape":[1],"data":[0]}\n')
+    assert Journal(tmp_path / "r.nc", identity_of("a")).load() == [7, None, None]
+    typed = Journal(tmp_path / "r.nc", identity_of("a"), kind=int, notify=lambda m: None)
+    assert typed.load() == []  # records of another kind: another version's, replaced
 
 
-def test_a_planted_pickle_is_refused_before_anything_is_unpickled(tmp_path):
+def test_a_planted_pickle_is_refused_before_anything_is_read(tmp_path):
     # the red team's: a pickle in the journal's place that calls numpy's runstring (exec)
     import numpy.testing._private.utils as utils
 
@@ -83,9 +101,19 @@ def test_a_planted_pickle_is_refused_before_anything_is_unpickled(tmp_path):
     with pytest.raises(ParameterError, match="not a journal aeroharvest wrote"):
         Journal(tmp_path / "r.nc", identity_of("a")).load()
     journal = Journal(tmp_path / "r.nc", identity_of("a"))
-    (tmp_path / "r.nc.steps").write_bytes(journal._header() + pickle.dumps(Planted()))
-    assert journal.load() == []  # the record is not made: read as a torn one
+    (tmp_path / "r.nc.steps").write_bytes(journal._header() + pickle.dumps(Planted()) + b"\n")
+    assert journal.load() == [None]  # not JSON: not a record
     assert not (tmp_path / "pwned").exists()
+
+
+def test_a_file_of_the_users_named_like_the_temporary_is_kept(tmp_path):
+    # the journal was written through r.nc.steps.new: a user's file, or a link, of that name
+    (tmp_path / "r.nc.steps.new").write_text("mine")
+    journal = Journal(tmp_path / "r.nc", identity_of("a")).start()
+    journal.keep(1)
+    journal.finish()
+    assert (tmp_path / "r.nc.steps.new").read_text() == "mine"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.nc.steps.new"]
 
 
 def test_a_journal_is_made_at_its_first_step_and_locked_while_in_use(tmp_path):

@@ -501,5 +501,26 @@ def test_a_signal_stops_what_had_no_stop_before(tmp_path, command):
         import re
 
         made = int(re.search(r"interrupted by SIGINT after (\d+) of 10 runs", stdout).group(1))
-        kept = ["m.nc.steps"] if made else []  # no empty journal
-        assert sorted(p.name for p in tmp_path.iterdir()) == ["m.nc", *kept]
+        kept = ["m.nc", "m.nc.steps"] if made else []  # nothing made: nothing written
+        assert sorted(p.name for p in tmp_path.iterdir()) == kept
+
+
+# --- the fourth campaign -----------------------------------------------------------------------
+
+
+def test_an_interrupted_run_neither_replaces_a_complete_result_nor_writes_nothing(tmp_path):
+    # a rerun stopped before its first run replaced a complete 600-speed march with nan
+    from aeroharvest.cli.support import _replaces
+    from aeroharvest.journal import Journal, identity_of
+
+    out = tmp_path / "r.nc"
+    assert run(*MARCH, "--out", out).exit_code == 0
+    complete = out.read_bytes()
+    journal = Journal(out, identity_of("x")).start()
+    assert not _replaces(out, True, journal)  # nothing computed
+    journal.keep(1)
+    assert not _replaces(out, True, journal)  # the earlier result is complete: kept
+    assert _replaces(out, False, journal)  # a complete result replaces it
+    journal.finish()
+    assert out.read_bytes() == complete
+    assert _replaces(tmp_path / "new.nc", True, journal)  # nothing there: the partial result

@@ -279,7 +279,7 @@ def boundary(case, assignments, no_harvester, second, points, folds, out, force,
     """
     import numpy as np
 
-    from aeroharvest.analysis.bifurcation.boundary import hopf_boundary
+    from aeroharvest.analysis.bifurcation.boundary import BoundaryPoint, hopf_boundary
 
     if "=" not in second:
         raise ParameterError(
@@ -298,7 +298,7 @@ def boundary(case, assignments, no_harvester, second, points, folds, out, force,
     result = run_kept(
         out,
         force,
-        ("boundary", resolved, key.strip(), values, folds),
+        ("boundary", resolved, BoundaryPoint, key.strip(), values, folds),
         {"total": points, "desc": "boundary", "unit": "point"},
         lambda progress, done, keep: hopf_boundary(
             resolved, key.strip(), values, folds=folds, progress=progress, done=done, keep=keep

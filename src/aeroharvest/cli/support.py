@@ -394,17 +394,24 @@ def kept_steps(out, force: bool, inputs: tuple):
     if out is None:
         yield None, []
         return
+    from aeroharvest._version import __version__
     from aeroharvest.journal import Journal, identity_of
     from aeroharvest.model.keys import case_to_table
 
-    command, case, *rest = inputs
+    command, case, kind, *rest = inputs
     journal = Journal(
         out,
-        identity_of(command, case_to_table(case), *rest),
+        identity_of(command, __version__, case_to_table(case), *rest),
         what=f"--out {str(out)!r}",
         notify=lambda message: click.echo(message, err=True),
+        kind=kind,
     )
-    done = journal.load(fresh=force)
+    journal.acquire()  # a second run on the same output is refused before it reads
+    try:
+        done = journal.load(fresh=force)
+    except BaseException:
+        journal.close()
+        raise
     journal.start(done)
     if done:
         click.echo(
@@ -434,10 +441,38 @@ def run_kept(out, force: bool, inputs: tuple, bar: dict, compute, as_json: bool 
             result = compute(
                 lambda *_: shown.update(), done, None if journal is None else journal.keep
             )
-        if out is not None:
+        interrupted = result.status == "interrupted"
+        if out is not None and _replaces(out, interrupted, journal):
             with whole():
                 write_dataset(result.to_xarray(), out)
             click.echo(f"wrote {out}", err=as_json)
-        if journal is not None and result.status != "interrupted":
+        if journal is not None and not interrupted:
             journal.finish()
     return result
+
+
+def _replaces(out, interrupted: bool, journal) -> bool:
+    """Whether a run's result goes to ``out``: always once complete; stopped, only if it made a
+    step and ``out`` holds no complete result of an earlier run (said otherwise)."""
+    if not interrupted:
+        return True
+    if journal is not None and journal.count == 0:
+        click.echo(f"nothing was computed: {out} is not written", err=True)
+        return False
+    if not out.exists():
+        return True
+    try:
+        import xarray as xr
+
+        with xr.open_dataset(out) as found:
+            earlier = str(found.attrs.get("status", ""))
+    except (OSError, ValueError):
+        earlier = ""
+    if earlier and earlier != "interrupted":
+        click.echo(
+            f"kept {out}: it holds the complete result of an earlier run ({earlier}); this "
+            "run's steps are kept for a resume",
+            err=True,
+        )
+        return False
+    return True

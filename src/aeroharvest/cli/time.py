@@ -322,7 +322,7 @@ def march(
     written (the others nan, status "interrupted"; exit code 130, 143). With --out FILE the runs
     are kept in FILE.steps as they are made, and the same command run again resumes after them.
     """
-    from aeroharvest.analysis.time.march import MarchSettings
+    from aeroharvest.analysis.time.march import MarchRun, MarchSettings
     from aeroharvest.analysis.time.march import march as run_march
     from aeroharvest.integrators import IntegratorSettings
     from aeroharvest.sweeps import parse_range
@@ -342,7 +342,7 @@ def march(
     result = run_kept(
         out,
         force,
-        ("march", resolved, values, settings),
+        ("march", resolved, MarchRun, values, settings),
         {"total": 2 * len(values), "desc": "march", "unit": "run"},
         lambda progress, done, keep: run_march(
             resolved, values, settings, progress=progress, done=done, keep=keep

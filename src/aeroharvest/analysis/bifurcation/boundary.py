@@ -214,8 +214,7 @@ def _trace(values, points: list, point_of, folds: bool, keep, progress):
     :class:`~aeroharvest.processes.SafePoints` that says whether one came."""
     # Ctrl-C (and, from the command line, SIGTERM) stops the boundary between two values
     with stop_at_safe_points() as stop:
-        if points:
-            stop.keeping()
+        stop.keeping()  # a value takes a second or so; a fold's branch stops at its next point
         for k in range(len(points), len(values)):
             if stop.requested:
                 break

@@ -336,7 +336,6 @@ def march(
     system = AeroelasticSystem(case)
     index = system.index("h")
     alpha = system.index("alpha")
-    pitches: list[tuple[float, float]] = []  # (speed, pitch amplitude) of the settled runs
     start, how = start_state(case, float(speeds[0]))
     total = 2 * len(speeds)
     made = _replayed(done, speeds)
@@ -366,6 +365,7 @@ def march(
     count = len(made)
     up, up_status = _gathered(made[: len(speeds)], len(speeds))
     down, down_status = _gathered(made[len(speeds) :], len(speeds))
+    # (speed, pitch amplitude) of the settled runs, in the order they were made
     pitches = [(float(speeds[r.index]), r.pitch) for r in made if r.status == RunStatus.COMPLETED]
     status = MarchStatus.SWEPT
     message = f"swept up {how}, then down from the last state"
