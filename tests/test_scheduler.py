@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import socket
 import threading
 import time
@@ -15,24 +16,38 @@ from aeroharvest.validation import ParameterError
 pytest.importorskip("distributed")
 
 
+@contextlib.contextmanager
 def serve(greeting: bytes | None):
-    """A TCP server on a free local port that sends ``greeting`` (None: nothing) to each client and
-    keeps the connection open; its address."""
+    """Inside, a TCP server on a free local port that sends ``greeting`` (None: nothing) to each
+    client and keeps the connection open (yields its address); at the end every socket is closed."""
     server = socket.create_server(("127.0.0.1", 0))
-    held = []
+    held: list[socket.socket] = []
+
+    done = threading.Event()
+    server.settimeout(0.05)
 
     def accept():
-        while True:
+        while not done.is_set():
             try:
                 connection, _ = server.accept()
+            except TimeoutError:
+                continue
             except OSError:
                 return
             held.append(connection)
             if greeting is not None:
                 connection.sendall(greeting)
 
-    threading.Thread(target=accept, daemon=True).start()
-    return server, f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    thread = threading.Thread(target=accept, daemon=True)
+    thread.start()
+    try:
+        yield f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    finally:
+        done.set()
+        thread.join(5.0)
+        server.close()
+        for connection in held:
+            connection.close()
 
 
 @pytest.mark.parametrize(
@@ -44,14 +59,11 @@ def serve(greeting: bytes | None):
     ],
 )
 def test_a_server_that_is_not_a_dask_scheduler_is_refused_in_seconds(greeting, reason):
-    server, address = serve(greeting)
-    try:
+    with serve(greeting) as address:
         start = time.monotonic()
         with pytest.raises(ParameterError, match="cannot connect") as refused:
             dask_client(address, timeout=1.0)
         assert time.monotonic() - start < 5.0
-    finally:
-        server.close()
     assert reason in str(refused.value) and refused.value.field == "scheduler"
 
 
