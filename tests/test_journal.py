@@ -145,3 +145,29 @@ def test_a_journal_of_other_inputs_is_replaced_and_said(tmp_path):
     first.close()
     other = Journal(tmp_path / "r.nc", identity_of("b"), notify=said.append)
     assert other.load() == [] and "other inputs" in said[0]
+
+
+def test_a_record_changed_on_disk_no_longer_matches_its_digest(tmp_path):
+    journal = Journal(tmp_path / "r.nc", identity_of("a")).start()
+    journal.keep({"amplitude": 0.25})
+    journal.close()
+    text = journal.path.read_bytes().replace(b"0.25", b"0.75")  # edited by hand, or damaged
+    journal.path.write_bytes(text)
+    said = []
+    assert Journal(tmp_path / "r.nc", identity_of("a")).load() == [None]
+    assert Journal(tmp_path / "r.nc", identity_of("a"), kind=dict, notify=said.append).load() == []
+    assert "cannot read" in said[0]
+
+
+def test_a_restart_forgets_the_records_and_writes_anew(tmp_path):
+    first = Journal(tmp_path / "r.nc", identity_of("a")).start()
+    first.keep(1)
+    first.keep(2)
+    first.close()
+    again = Journal(tmp_path / "r.nc", identity_of("a"))
+    again.start(again.load())
+    assert again.count == 2
+    again.restart()
+    again.keep(3)
+    again.close()
+    assert Journal(tmp_path / "r.nc", identity_of("a")).load() == [3]

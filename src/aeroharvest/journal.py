@@ -100,9 +100,9 @@ def decode(data: Any) -> Any:
         return kind(decode(data["value"]))
     if "dataclass" in data:
         kind = _aeroharvest_class(data["dataclass"])
-        names = (
-            {f.name for f in dataclasses.fields(kind)} if dataclasses.is_dataclass(kind) else set()
-        )
+        if not dataclasses.is_dataclass(kind):
+            raise ValueError(f"{data['dataclass']!r} is not a dataclass")
+        names = {f.name for f in dataclasses.fields(kind)}
         fields = data["fields"]
         if set(fields) != names:
             raise ValueError(f"{data['dataclass']!r} does not have these fields")
@@ -140,7 +140,18 @@ def identity_of(*parts: Any) -> str:
 
 
 def _line(record: Any) -> bytes:
-    return json.dumps(encode(record), separators=(",", ":")).encode() + b"\n"
+    """A record's line: its digest, a space, its JSON (a line changed by hand, or damaged on disk,
+    no longer matches its digest and is not read)."""
+    text = json.dumps(encode(record), separators=(",", ":")).encode()
+    return hashlib.sha256(text).hexdigest()[:32].encode() + b" " + text + b"\n"
+
+
+def _record_of(line: bytes) -> Any:
+    """The record of a line :func:`_line` wrote; ValueError if it is not one."""
+    digest, _, text = line.rstrip(b"\n").partition(b" ")
+    if hashlib.sha256(text).hexdigest()[:32].encode() != digest:
+        raise ValueError("the line does not match its digest")
+    return decode(json.loads(text))
 
 
 class Journal:
@@ -205,18 +216,23 @@ class Journal:
             if not first.startswith(MAGIC) or not first.endswith(b"\n"):
                 raise self._not_ours("another file")
             if first != self._header():
-                self.notify(f"{self.path} kept the steps of a run of other inputs: it is replaced")
+                self.notify(
+                    f"{self.path} kept the steps of a run of other inputs: this run's replace them"
+                )
                 return []
             records: list[Any] = []
             for line in [] if fresh else stream:
                 if not line.endswith(b"\n"):
                     break  # a torn last record (killed while writing)
                 try:
-                    record = decode(json.loads(line))
-                except (ValueError, TypeError, KeyError, AttributeError, ImportError):
+                    record = _record_of(line)
+                except (ValueError, TypeError, KeyError, AttributeError, ImportError,
+                        RecursionError):  # fmt: skip
                     record = None
                 if self.kind is not None and not isinstance(record, self.kind):
-                    self.notify(f"{self.path} holds steps this version cannot read: it is replaced")
+                    self.notify(
+                        f"{self.path} holds steps this version cannot read: this run's replace them"
+                    )
                     return []
                 records.append(record)
         return records
@@ -246,7 +262,10 @@ class Journal:
 
     def _open(self) -> None:
         # a new name of its own in the folder (never a file of the user's), renamed into place
-        descriptor, name = tempfile.mkstemp(prefix=f".{self.path.name}.", dir=self.path.parent)
+        descriptor, name = tempfile.mkstemp(prefix=".aeroharvest-", dir=self.path.parent)
+        mask = os.umask(0)
+        os.umask(mask)
+        os.fchmod(descriptor, 0o666 & ~mask)  # as an ordinary file, not mkstemp's 0600
         try:
             with os.fdopen(descriptor, "wb") as stream:
                 stream.write(self._header())
@@ -259,6 +278,15 @@ class Journal:
             Path(name).unlink(missing_ok=True)
             raise
         self._file = open(self.path, "ab")  # noqa: SIM115 - open until finish() or close()
+
+    def restart(self) -> None:
+        """Forget the records loaded (they did not fit the run): the file is written anew at the
+        next :meth:`keep`."""
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+        self._records = []
+        self.count = 0
 
     def keep(self, record: Any) -> None:
         """Append one finished step, on disk before this returns."""

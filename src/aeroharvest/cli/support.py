@@ -409,10 +409,10 @@ def kept_steps(out, force: bool, inputs: tuple):
     journal.acquire()  # a second run on the same output is refused before it reads
     try:
         done = journal.load(fresh=force)
+        journal.start(done)
     except BaseException:
         journal.close()
         raise
-    journal.start(done)
     if done:
         click.echo(
             f"resuming: {len(done)} steps kept by an interrupted run in {journal.path}", err=True
@@ -437,10 +437,19 @@ def run_kept(out, force: bool, inputs: tuple, bar: dict, compute, as_json: bool 
     from aeroharvest.storage import write_dataset
 
     with kept_steps(out, force, inputs) as (journal, done):
+        keep = None if journal is None else journal.keep
         with progress_bar(initial=len(done), **bar) as shown:
-            result = compute(
-                lambda *_: shown.update(), done, None if journal is None else journal.keep
-            )
+            try:
+                result = compute(lambda *_: shown.update(), done, keep)
+            except ParameterError as exc:
+                if exc.field != "done" or journal is None:
+                    raise
+                click.echo(
+                    f"{journal.path} does not fit this run: its steps are replaced", err=True
+                )
+                journal.restart()
+                shown.reset()
+                result = compute(lambda *_: shown.update(), [], keep)
         interrupted = result.status == "interrupted"
         if out is not None and _replaces(out, interrupted, journal):
             with whole():

@@ -236,7 +236,12 @@ def _resumed(done: Sequence[BoundaryPoint], values: np.ndarray, parameter: str) 
     if len(points) > len(values):
         raise ParameterError(f"done has {len(points)} points, more than the {len(values)} values")
     for k, point in enumerate(points):
-        if not isinstance(point, BoundaryPoint) or point.value != float(values[k]):
+        if (
+            not isinstance(point, BoundaryPoint)
+            or type(point.value) is not float
+            or point.value != float(values[k])
+            or not isinstance(point.hopf, HopfPoint)
+        ):
             raise ParameterError(
                 f"done[{k}] is not the point of {parameter} = {values[k]!r}: a resume takes the "
                 "points of the first values, in order",

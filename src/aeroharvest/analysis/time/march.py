@@ -226,12 +226,28 @@ class MarchRun:
     state: np.ndarray
 
 
-def _replayed(done: Sequence[MarchRun], speeds: np.ndarray) -> list[MarchRun]:
+def _is_run(r: object, index: int, size: int) -> bool:
+    """Whether ``r`` is a well-formed :class:`MarchRun` of the speed ``index`` for ``size``
+    states."""
+    return (
+        isinstance(r, MarchRun)
+        and type(r.index) is int
+        and r.index == index
+        and isinstance(r.status, RunStatus)
+        and all(type(x) is float for x in (r.amplitude, r.pitch))
+        and isinstance(r.state, np.ndarray)
+        and r.state.dtype == np.float64
+        and r.state.shape == (size,)
+        and bool(np.all(np.isfinite(r.state)))
+    )
+
+
+def _replayed(done: Sequence[MarchRun], speeds: np.ndarray, size: int) -> list[MarchRun]:
     """The runs of a resume, checked to be the first ones of the march, in order."""
     order = [*range(len(speeds)), *range(len(speeds) - 1, -1, -1)]
     runs = list(done)
     if len(runs) > len(order) or any(
-        not isinstance(r, MarchRun) or r.index != order[step] for step, r in enumerate(runs)
+        not _is_run(r, order[step], size) for step, r in enumerate(runs)
     ):
         raise ParameterError(
             "done must be the first runs of the same march, in order (up, then down)",
@@ -338,7 +354,7 @@ def march(
     alpha = system.index("alpha")
     start, how = start_state(case, float(speeds[0]))
     total = 2 * len(speeds)
-    made = _replayed(done, speeds)
+    made = _replayed(done, speeds, system.size)
 
     def run_at(k: int, state: np.ndarray) -> MarchRun:
         run = simulate(
