@@ -470,13 +470,9 @@ def _replaces(out, interrupted: bool, journal) -> bool:
         return False
     if not out.exists():
         return True
-    try:
-        import xarray as xr
+    from aeroharvest.storage import existing_kind
 
-        with xr.open_dataset(out) as found:
-            earlier = str(found.attrs.get("status", ""))
-    except (OSError, ValueError):
-        earlier = ""
+    earlier = str(existing_kind(out)[1].get("status", ""))
     if earlier and earlier != "interrupted":
         click.echo(
             f"kept {out}: it holds the complete result of an earlier run ({earlier}); this "

@@ -85,8 +85,9 @@ def clear() -> None:
 def _close() -> None:  # at exit: the wakeup descriptor given back, the file closed
     handle = _state.get("handle")
     if handle is not None and threading.current_thread() is threading.main_thread():
-        if signal.set_wakeup_fd(-1) != _state.get("descriptor"):  # not ours any more
-            pass
+        found = signal.set_wakeup_fd(-1)
+        if found != _state.get("descriptor"):  # someone else's since: theirs stays
+            signal.set_wakeup_fd(found)
         _state.clear()
         handle.close()  # type: ignore[attr-defined]
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import datetime
+import functools
 import math
 from collections.abc import Mapping
 from numbers import Real
@@ -150,6 +151,7 @@ def split_key(key: str) -> tuple[str, str]:
     return section, name
 
 
+@functools.cache
 def numeric_keys() -> tuple[str, ...]:
     """Every key whose value is a number (what a sweep or a continuation can vary).
 

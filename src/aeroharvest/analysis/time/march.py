@@ -226,6 +226,11 @@ class MarchRun:
     state: np.ndarray
 
 
+def _order(size: int) -> list[int]:
+    """The speeds' indices in the order of the runs: up, then down."""
+    return [*range(size), *range(size - 1, -1, -1)]
+
+
 def _is_run(r: object, index: int, size: int) -> bool:
     """Whether ``r`` is a well-formed :class:`MarchRun` of the speed ``index`` for ``size``
     states."""
@@ -244,7 +249,7 @@ def _is_run(r: object, index: int, size: int) -> bool:
 
 def _replayed(done: Sequence[MarchRun], speeds: np.ndarray, size: int) -> list[MarchRun]:
     """The runs of a resume, checked to be the first ones of the march, in order."""
-    order = [*range(len(speeds)), *range(len(speeds) - 1, -1, -1)]
+    order = _order(len(speeds))
     runs = list(done)
     if len(runs) > len(order) or any(
         not _is_run(r, order[step], size) for step, r in enumerate(runs)
@@ -376,7 +381,7 @@ def march(
             state = critical_perturbation(case, float(speeds[k]), settings.start_amplitude)
         return MarchRun(index=k, status=run.status, amplitude=amplitude, pitch=pitch, state=state)
 
-    order = [*range(len(speeds)), *range(len(speeds) - 1, -1, -1)]  # up, then down
+    order = _order(len(speeds))
     stop = _make_runs(order, start, made, run_at, keep, progress)
     count = len(made)
     up, up_status = _gathered(made[: len(speeds)], len(speeds))
