@@ -229,6 +229,9 @@ UNIT_STRINGS = {
     "initial.alpha": ("50 mrad", 0.05),
     "initial.alpha_dot": ("2000 mrad/s", 2.0),
     "initial.v": ("3000 mV", 3.0),
+    "forcing.frequency": ("0.004 kHz", 4.0),
+    "forcing.plunge_force": ("300 mN", 0.3),
+    "forcing.base_acceleration": ("50 cm/s^2", 0.5),
 }
 
 
@@ -244,8 +247,11 @@ def _set(table: dict, key: str, value) -> dict:
 @pytest.mark.parametrize("key", sorted(UNIT_STRINGS))
 def test_every_key_takes_a_string_with_its_unit(key):
     text, number = UNIT_STRINGS[key]
-    with_string = case_from_any_table(_set(copy.deepcopy(HAND), key, text))
-    with_number = case_from_any_table(_set(copy.deepcopy(HAND), key, number))
+    table = copy.deepcopy(HAND)
+    if key.startswith("forcing."):  # a forcing needs its frequency
+        table["forcing"] = {"frequency": 4.0}
+    with_string = case_from_any_table(_set(copy.deepcopy(table), key, text))
+    with_number = case_from_any_table(_set(copy.deepcopy(table), key, number))
     expected, got = _leaves(with_number.to_dict()), _leaves(with_string.to_dict())
     assert set(got) == set(expected)
     for name, value in expected.items():

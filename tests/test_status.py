@@ -50,6 +50,10 @@ EVERY_STATUS = {
     "swept": 0,
     # a branch, march, boundary or search stopped by a signal (issue 18)
     "interrupted": 4,
+    # the load of largest harvested power (issue 20)
+    "at-bound": 3,
+    "no-power": 3,
+    "not-established": 4,
 }
 
 #: Every result class, with the enumeration its status belongs to.
@@ -64,6 +68,7 @@ RESULTS = {
     ah.CycleBranch: status.BranchStatus,
     ah.HopfBoundary: status.BoundaryStatus,
     ah.Hysteresis: status.MarchStatus,
+    ah.LoadMatch: status.LoadStatus,
 }
 
 
@@ -120,6 +125,8 @@ def results():
         ah.continue_cycles(case, stop=2.05, max_points=5),
         ah.hopf_boundary(case, "harvester.kappa", [2e-6, 8e-6]),
         ah.march(case, [2.05, 2.1], ah.MarchSettings(settle_time=300.0, window=50.0)),
+        ah.optimum_load(case, 2.2, [1e7, 1e8, 1e9, 1e10], ah.LoadSettings(tolerance=1e-2)),
+        ah.optimum_load(case, 1.0, [1e7, 1e8, 1e9]),
     ]
 
 
@@ -134,6 +141,7 @@ def test_every_result_carries_a_member_of_its_family(results):
         assert dataset.attrs["analysis"], type(result).__name__
         assert dataset.attrs["status"] == str(result.status)
     assert {r.status for r in results} >= {"flutter", "stable", "decaying", "limit-cycle"}
+    assert {r.status for r in results} >= {"found", "no-power"}
 
 
 def test_a_parameter_is_named_value_beside_the_parameter(results):

@@ -41,10 +41,13 @@ __all__ = [
     "march",
     "CycleSettings",
     "LimitCycle",
+    "LoadMatch",
+    "LoadSettings",
     "NonlinearFlutter",
     "ResponseSettings",
     "SearchSettings",
     "limit_cycle",
+    "optimum_load",
     "linear_flutter_batch",
     "nonlinear_flutter_search",
     "nonlinear_flutter_search_batch",
@@ -82,6 +85,7 @@ __all__ = [
     "si_parameter",
     "simulate",
     "to_toml",
+    "window_summary",
     "with_overrides",
 ]
 

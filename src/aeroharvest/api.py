@@ -23,8 +23,11 @@ from aeroharvest.analysis.bifurcation.branch import ContinuationSettings as Cont
 from aeroharvest.analysis.bifurcation.branch import CycleBranch as CycleBranch
 from aeroharvest.analysis.bifurcation.hopf import HopfPoint as HopfPoint
 from aeroharvest.analysis.cycles import limit_cycle as _limit_cycle
+from aeroharvest.analysis.cycles import load_matching as _load_matching
 from aeroharvest.analysis.cycles.common import CycleSettings as CycleSettings
 from aeroharvest.analysis.cycles.common import LimitCycle as LimitCycle
+from aeroharvest.analysis.cycles.load_matching import LoadMatch as LoadMatch
+from aeroharvest.analysis.cycles.load_matching import LoadSettings as LoadSettings
 from aeroharvest.analysis.linear import dispatch as _linear
 from aeroharvest.analysis.linear import eigenvalues as _eigenvalues
 from aeroharvest.analysis.linear import frequency_response as _frequency_response
@@ -47,6 +50,7 @@ from aeroharvest.analysis.time.search import (
     nonlinear_flutter_search_batch as nonlinear_flutter_search_batch,
 )
 from aeroharvest.analysis.time.simulate import TimeHistory as TimeHistory
+from aeroharvest.analysis.time.window import window_summary as window_summary
 from aeroharvest.casefile import as_case
 from aeroharvest.casefile import case_from_table as case_from_table
 from aeroharvest.casefile import case_to_table as case_to_table
@@ -115,6 +119,7 @@ frequency_response = _resolving(_frequency_response.frequency_response)
 linear_flutter = _resolving(_linear.linear_flutter)
 linear_flutter_batch = _resolving_each(_linear.linear_flutter_batch)
 limit_cycle = _resolving(_limit_cycle.limit_cycle)
+optimum_load = _resolving(_load_matching.optimum_load)
 nonlinear_flutter_search = _resolving(_search.nonlinear_flutter_search)
 march = _resolving(_march.march)
 hopf = _resolving(_hopf.hopf)

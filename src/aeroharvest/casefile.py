@@ -15,6 +15,8 @@ Schema (all dimensionless, ``../shared/docs/model.md``)::
     [harvester]  kappa, lam, eta                 (section absent: the 2-DOF section)
     [initial]    h, alpha, h_dot, alpha_dot, x1, x2 (unsteady only), v (harvester only); default 0
                  (Peters' inflow states always start at 0, the indicial start)
+    [forcing]    frequency, plunge_force = 0, base_acceleration = 0 (section absent: unforced;
+                 a shaker test in the time-domain commands, aeroharvest.model.forcing)
 
 A case file whose top says ``units = "SI"`` describes the rig in SI units instead (schema
 :data:`aeroharvest.model.si.SI_SCHEMA`: masses in kg, springs in N/m, a load in ohm, ...; a value

@@ -127,9 +127,33 @@ class EigenvalueStatus(Status):
 
 
 class FrequencyResponseStatus(Status):
-    """The linear frequency response to a harmonic plunge force (``frf``)."""
+    """The linear frequency response to a harmonic plunge force or base acceleration (``frf``)."""
 
     COMPUTED = "computed", ANSWER, "the response was computed at every frequency"
+
+
+class LoadStatus(Status):
+    """The load that maximises the harvested power (``load``)."""
+
+    FOUND = "found", ANSWER, "the load of largest power was found inside the grid and checked"
+    AT_BOUND = (
+        "at-bound",
+        NO_ANSWER,
+        "the power is largest at an end of the grid of loads",
+        "widen the range of loads past that end",
+    )
+    NO_POWER = (
+        "no-power",
+        NO_ANSWER,
+        "the motion decays at every load: nothing is harvested",
+        "raise the speed above the flutter speed, or give a [forcing]",
+    )
+    NOT_ESTABLISHED = (
+        "not-established",
+        NOT_ESTABLISHED,
+        "the power near the best load could not be established",
+        "see the points' statuses; refine the grid, or loosen load.tolerance",
+    )
 
 
 class RunStatus(Status):
@@ -339,6 +363,7 @@ FAMILIES: MappingProxyType[type[Status], tuple[str, ...]] = MappingProxyType(
         FlutterStatus: ("flutter",),
         EigenvalueStatus: ("eigenvalues",),
         FrequencyResponseStatus: ("frf",),
+        LoadStatus: ("load",),
         RunStatus: ("simulate", "response"),
         CycleStatus: ("lco",),
         SearchStatus: ("search",),

@@ -239,6 +239,32 @@ class Section:
             z[0, 0] += self.kappa**2 * self.lam * s / (self.eta * self.lam * s + 1.0)
         return z
 
+    def forced_response(
+        self,
+        omega: float,
+        speed: float,
+        *,
+        plunge_force: float = 0.0,
+        base_acceleration: float = 0.0,
+    ) -> dict[str, complex]:
+        """Complex amplitudes of the steady response to ``f cos(W tau)`` on the plunge and a mount
+        accelerating as ``a cos(W tau)``, written in *absolute* coordinates ``Q = q + (h_b, 0)``,
+        ``h_b = -a / W^2`` (the mount's displacement): the inertia and the air act on ``Q``, the
+        springs, dampers and the circuit on ``Q - (h_b, 0)``. Returns ``h`` (relative to the
+        mount), ``alpha`` and ``v``."""
+        s = 1j * omega
+        elastic = (self.structural_damping * s + self.structural_stiffness).astype(complex)
+        if self.harvester:
+            elastic[0, 0] += self.kappa**2 * self.lam * s / (self.eta * self.lam * s + 1.0)
+        mount = np.array([-base_acceleration / omega**2, 0.0], dtype=complex)
+        force = np.array([plunge_force, 0.0], dtype=complex) + elastic @ mount
+        absolute = np.linalg.solve(self.impedance(s, speed), force)
+        h, alpha = absolute - mount
+        out = {"h": h, "alpha": alpha}
+        if self.harvester:
+            out["v"] = -self.kappa * s * h / (s * self.eta + 1.0 / self.lam)
+        return out
+
     # --- eigenvalues -------------------------------------------------------------------------
 
     def eigenvalues(self, speed: float) -> np.ndarray:

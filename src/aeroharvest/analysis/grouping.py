@@ -34,7 +34,7 @@ def kernel_key(case, systems: dict | None = None) -> tuple:
     system = AeroelasticSystem(case)
     if systems is not None:
         systems[case] = system
-    return (case.state_labels, system.signature)
+    return (system.driven_labels, system.signature)  # a forcing's phase states included
 
 
 def kernel_keys(systems: dict | None = None) -> Callable[[Hashable], tuple]:

@@ -22,6 +22,7 @@ for _command in (
     time.simulate,
     time.search,
     cycles.lco,
+    cycles.load,
     sweep.sweep_command,
     cases.plot,
     cases.reproduce,

@@ -1,4 +1,4 @@
-"""The limit-cycle command: ``lco``."""
+"""The limit-cycle commands: ``lco``, and ``load`` (the load of largest harvested power)."""
 
 from __future__ import annotations
 
@@ -29,7 +29,15 @@ from aeroharvest.cli.support import (
     user_errors,
     whole,
 )
-from aeroharvest.cli.units import CYCLE_KINDS, dataset_out, message_scales, si_document, si_speed
+from aeroharvest.cli.units import (
+    CYCLE_KINDS,
+    dataset_out,
+    load_dataset,
+    load_kinds,
+    message_scales,
+    si_document,
+    si_speed,
+)
 from aeroharvest.validation import ParameterError, check_range
 
 
@@ -170,3 +178,83 @@ def _si_text(result, scales) -> None:
         f"energy residual: {result.energy_residual:.2e}   "
         f"return residual: {result.return_residual:.2e}"
     )
+
+
+@click.command()
+@case_options
+@click.option("--speed", type=float, required=True, help="Speed U/(omega_h b); m/s for an SI case.")
+@click.option(
+    "--loads",
+    required=True,
+    metavar="LOW:HIGH:N",
+    help="The grid of loads lambda, spaced geometrically (or a,b,c); in ohm (R) for an SI case.",
+)
+@click.option(
+    "--tol",
+    "tolerance",
+    type=float,
+    default=1e-3,
+    show_default=True,
+    help="How closely the optimum is placed, in log lambda (1e-3: to 0.1 %).",
+)
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Write the power against the load to FILE.nc (.nc is added to a FILE without a suffix).",
+)
+@force_option
+@click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+@user_errors
+def load(case, assignments, no_harvester, speed, loads, tolerance, out, force, as_json) -> None:
+    """The harvested power against the load resistance, and the load that maximises it.
+
+    With a [forcing]: its steady forced response (exact for a linear section, settled in time
+    otherwise); without: the limit cycle at the speed."""
+    from aeroharvest.analysis.cycles.load_matching import LoadSettings, optimum_load
+    from aeroharvest.storage import write_dataset
+    from aeroharvest.sweeps import parse_range
+
+    out = netcdf_out(out)
+    resolved = resolve_case(case, assignments, no_harvester)
+    scales = resolved.scales
+    grid = parse_range(loads, log=":" in loads, option="--loads")
+    if scales is not None:  # m/s and ohm
+        from aeroharvest.model.si_parameters import si_parameter
+
+        speed = si_speed(scales, "--speed", speed)
+        grid = grid * si_parameter(resolved, "harvester.R").factor
+    check_speed("speed", speed)
+    settings = LoadSettings(tolerance=tolerance)
+    check_out(out, "load-matching", force)
+    result = optimum_load(resolved, speed, grid, settings)
+    before_output()
+    dataset = result.to_xarray()
+    if out is not None:
+        with whole():
+            write_dataset(dataset if scales is None else load_dataset(dataset, resolved), out)
+        click.echo(f"wrote {out}", err=as_json)
+    if as_json:
+        kinds = {} if scales is None else load_kinds(resolved)
+        echo_json(si_document(result.to_dict(), resolved, kinds))
+        exit_with_status(result.status)
+        return
+    document = result.to_dict()
+    if scales is not None:
+        document = si_document(document, resolved, load_kinds(resolved))
+    heads = ("R [ohm]", "P_e [mW]") if scales is not None else ("lambda", "P_e")
+    scale = 1e3 if scales is not None else 1.0
+    click.echo(f"{heads[0]:>16s}  {heads[1]:>16s}  status ({result.response})")
+    for r, p, why in zip(document["loads"], document["powers"], result.point_status, strict=True):
+        shown = "nan" if p is None else f"{p * scale:16.8g}"
+        click.echo(f"{r:16.8g}  {shown:>16s}  {why}")
+    if result.success:
+        unit = (" ohm", " mW") if scales is not None else ("", "")
+        click.echo(
+            f"optimum: {heads[0].split()[0]} = {document['optimum_load']:.8g}{unit[0]}, "
+            f"P_e = {document['optimum_power'] * scale:.8g}{unit[1]}"
+        )
+    click.echo(f"status: {status_text(result.status, result.message)}")
+    if scales is not None:
+        click.echo(f"        ({message_scales(resolved)}; loads lambda)")
+    exit_with_status(result.status)

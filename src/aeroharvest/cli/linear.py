@@ -221,12 +221,21 @@ def eigenvalues(case, assignments, no_harvester, speeds, out, force, as_json) ->
     default=None,
     help="Write the response to FILE.nc (.nc is added to a FILE without a suffix).",
 )
+@click.option(
+    "--input",
+    "drive",
+    type=click.Choice(["plunge-force", "base-acceleration"]),
+    default="plunge-force",
+    show_default=True,
+    help="What drives the section: a force on the plunge (per N in SI) or the mount's "
+    "acceleration (per m/s^2; h is then relative to the mount).",
+)
 @force_option
 @click.option("--json", "as_json", is_flag=True, help="Print the response as JSON.")
 @user_errors
-def frf(case, assignments, no_harvester, speed, frequencies, out, force, as_json) -> None:
-    """Linear frequency response to a harmonic plunge force (a shaker test): amplitudes, phases
-    and mean powers per unit force, resonances at short and open circuit."""
+def frf(case, assignments, no_harvester, speed, frequencies, drive, out, force, as_json) -> None:
+    """Linear frequency response to a harmonic plunge force or base acceleration (a shaker test):
+    amplitudes, phases and mean powers per unit input, resonances at short and open circuit."""
     from aeroharvest.analysis.linear.frequency_response import frequency_response
     from aeroharvest.resources import check_memory
     from aeroharvest.storage import write_dataset
@@ -243,7 +252,8 @@ def frf(case, assignments, no_harvester, speed, frequencies, out, force, as_json
         speed = si_speed(scales, "--speed", speed)
         values = values / scales.factor("frequency")[0]
     check_speed("speed", speed)
-    result = frequency_response(resolved, speed, values)
+    drive = drive.replace("-", "_")
+    result = frequency_response(resolved, speed, values, input=drive)
     before_output()
     if out is not None:
         dataset = result.to_xarray()
@@ -251,7 +261,7 @@ def frf(case, assignments, no_harvester, speed, frequencies, out, force, as_json
             write_dataset(dataset if scales is None else frf_dataset(dataset, resolved), out)
         click.echo(f"wrote {out}", err=as_json)
     if as_json:
-        kinds = {} if scales is None else frf_kinds(scales)
+        kinds = {} if scales is None else frf_kinds(scales, drive)
         echo_json(si_document(result.to_dict(), resolved, kinds))
         exit_with_status(result.status)
         return
@@ -261,10 +271,10 @@ def frf(case, assignments, no_harvester, speed, frequencies, out, force, as_json
 
 
 def _frf_text(result, scales) -> None:
-    """The response table: per unit force (per newton in SI)."""
+    """The response table: per unit input (per newton, or per m/s^2, in SI)."""
     document = result.to_dict()
     if scales is not None:
-        document = si_document(document, result.case, frf_kinds(scales))
+        document = si_document(document, result.case, frf_kinds(scales, result.input))
     units = document.get("si_units", {})
     frequency_unit = " [Hz]" if scales is not None else " [Ω/ω_h]"
     amplitudes = document["amplitude"]

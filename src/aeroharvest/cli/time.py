@@ -40,6 +40,7 @@ from aeroharvest.cli.units import (
     si_times,
     state_factor,
 )
+from aeroharvest.model.scales import STATE_KINDS
 from aeroharvest.validation import ParameterError
 
 #: How a march's fields convert for an SI case.
@@ -95,6 +96,14 @@ SEARCH_FLAGS = {
     help="Write the history to FILE.nc (NetCDF) or FILE.csv (.nc is added to a FILE without a "
     "suffix).",
 )
+@click.option(
+    "--window",
+    type=float,
+    default=None,
+    help="The final stretch of the run its mean powers and extrema are taken over [default: a "
+    "quarter of the run; in s for an SI case].",
+)
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @force_option
 @setting_option("aeroharvest.integrators.settings.IntegratorSettings", "method,dt,rtol,atol,fma")
 @budget_option
@@ -112,11 +121,17 @@ def simulate(
     save_every,
     fma,
     out,
+    window,
+    as_json,
     force,
     setting_pairs=(),
 ) -> None:
-    """Simulate a time history at one speed (a summary on stdout; the history to --out)."""
+    """Simulate a time history at one speed (a summary on stdout; the history to --out).
+
+    The summary has the mean powers (P_h, P_alpha, P_e into the load and, with a [forcing],
+    P_forcing put in) and the extrema of every state over the final --window of the run."""
     from aeroharvest.analysis.time.simulate import simulate as run_simulation
+    from aeroharvest.analysis.time.window import window_summary
     from aeroharvest.integrators.driver import MAX_TIME
     from aeroharvest.resources import (
         SHARE,
@@ -125,7 +140,6 @@ def simulate(
         time_history_bytes,
         time_history_samples,
     )
-    from aeroharvest.storage import write_time_history
     from aeroharvest.validation import check_range
 
     out = netcdf_out(out, ".csv")
@@ -138,6 +152,10 @@ def simulate(
     t_end = 200.0 if t_end is None else t_end
     check_speed("speed", speed)
     check_range("t_end", t_end, above=0.0, at_most=MAX_TIME)
+    if window is not None and scales is not None:
+        window = window / scales.time  # s to tau
+    window = t_end / 4 if window is None else window
+    check_range("--window", window, above=0.0, at_most=t_end, meaning="no longer than the run")
     if dt is not None:
         check_range("dt", dt, above=0.0)
     samples = time_history_samples(t_end, method=method, dt=dt, save_every=save_every)
@@ -165,7 +183,15 @@ def simulate(
         result = run_simulation(
             resolved, speed=speed, t_end=t_end, integrator=integrator, save_every=save_every
         )
+    summary = window_summary(result, min(window, float(result.t[-1] - result.t[0])))
     before_output()
+    if as_json:
+        echo_json(
+            si_document(result.to_dict() | (summary or {}), resolved, _simulate_kinds(result))
+        )
+        _written(result, out, scales, err=True)
+        exit_with_status(result.status)
+        return
     click.echo(f"status: {status_text(result.status, result.message)}")
     if scales is not None:
         click.echo(f"        ({message_scales(resolved)})")
@@ -185,11 +211,54 @@ def simulate(
         for i, k in enumerate(result.labels[:2])
     )
     click.echo(f"largest |state|: {largest}")
+    if summary is not None:
+        _echo_window(summary, result, scales)
+    _written(result, out, scales)
+    exit_with_status(result.status)
+
+
+def _written(result, out: Path | None, scales, err: bool = False) -> None:
+    """The history to ``out`` (in SI for an SI case), if asked for; ``err``: said on stderr."""
+    from aeroharvest.storage import write_time_history
+
     if out is not None:
         with whole():
             write_time_history(result, out, scales)
-        click.echo(f"wrote {out}")
-    exit_with_status(result.status)
+        click.echo(f"wrote {out}", err=err)
+
+
+def _simulate_kinds(result) -> dict:
+    """How a simulation's summary converts for an SI case."""
+    states = {label: kind for label, kind in STATE_KINDS.items() if label in result.labels}
+    return {
+        "speed": "speed",
+        "t_end": "time",
+        "final_state": states,
+        "window": ["time"],
+        "window_means": dict.fromkeys(("P_h", "P_alpha", "P_e", "P_forcing"), "power"),
+        "extrema": {label: {"min": kind, "max": kind} for label, kind in states.items()},
+    }
+
+
+def _echo_window(summary: dict, result, scales) -> None:
+    """The window's mean powers and extrema, as text."""
+    start, stop = summary["window"]
+    time_factor, time_unit = (1.0, "") if scales is None else (scales.time, " s")
+    power_factor, power_unit = (1.0, "") if scales is None else (scales.power * 1e3, " mW")
+    means = ", ".join(
+        f"{name} = {value * power_factor:.6g}{power_unit}"
+        for name, value in summary["window_means"].items()
+    )
+    click.echo(
+        f"mean powers over t = {start * time_factor:.6g} to {stop * time_factor:.6g}{time_unit}: "
+        f"{means} (the means of its halves differ by {summary['window_change']:.2g} of the "
+        "largest)"
+    )
+    ranges = []
+    for label, bounds in summary["extrema"].items():
+        factor, unit = state_factor(scales, label)
+        ranges.append(f"{label} {bounds['min'] * factor:.6g} to {bounds['max'] * factor:.6g}{unit}")
+    click.echo(f"extrema over the window: {', '.join(ranges)}")
 
 
 def _si_run(scales, speed: float, t_end: float | None, dt: float | None, method: str):

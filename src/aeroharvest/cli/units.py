@@ -30,6 +30,7 @@ SI_COMMANDS = frozenset(
         "boundary",
         "sweep",
         "frf",
+        "load",
     }
 )
 #: The kinds of quantity of a limit cycle's fields (a mapping: by state or power).
@@ -260,19 +261,22 @@ def sweep_dataset(dataset, sips: dict, case):
     return data.assign_attrs(varied=json.dumps([by_group.get(k, k) for k in keys]))
 
 
-def frf_kinds(scales) -> dict:
-    """How a frequency response's fields convert for an SI case: per newton of plunge force."""
-    force = scales.force
+def frf_kinds(scales, input: str = "plunge_force") -> dict:
+    """How a frequency response's fields convert for an SI case: per newton of plunge force, or
+    per m/s^2 of the mount's acceleration."""
+    force, unit = (scales.force, "N")
+    if input == "base_acceleration":
+        force, unit = (scales.omega_h**2 * scales.b, "(m/s^2)")
     per_force = {
-        "h": (scales.b / force, "m/N"),
-        "alpha": (1.0 / force, "rad/N"),
-        "v": (scales.voltage / force, "V/N"),
+        "h": (scales.b / force, f"m/{unit}"),
+        "alpha": (1.0 / force, f"rad/{unit}"),
+        "v": (scales.voltage / force, f"V/{unit}"),
     }
     return {
         "speed": "speed",
         "frequencies": "frequency",
         "amplitude": per_force,
-        "power": (scales.power / force**2, "W/N^2"),
+        "power": (scales.power / force**2, f"W/{unit}^2"),
         "short_circuit_frequencies": "frequency",
         "open_circuit_frequencies": "frequency",
     }
@@ -284,7 +288,7 @@ def frf_dataset(dataset, case):
     import json
 
     scales = case.scales
-    kinds = frf_kinds(scales)
+    kinds = frf_kinds(scales, dataset.attrs.get("input", "plunge_force"))
     data = dataset.copy()
     hertz = scales.factor("frequency")[0]
     data = data.assign_coords(frequency=data["frequency"] * hertz)
@@ -344,3 +348,34 @@ def dataset_out(dataset, case, parameter=None):
     from aeroharvest.units import si_dataset
 
     return si_dataset(dataset, case.scales, parameter)
+
+
+def load_kinds(case) -> dict:
+    """How a load matching's fields convert for an SI case: loads in ohm, powers in W."""
+    from aeroharvest.model.si_parameters import si_parameter
+
+    ohm = (1.0 / si_parameter(case, "harvester.R").factor, "ohm")
+    return {
+        "speed": "speed",
+        "loads": [ohm],
+        "powers": ["power"],
+        "optimum_load": ohm,
+        "optimum_power": "power",
+        "bracket": [ohm],
+    }
+
+
+def load_dataset(dataset, case):
+    """A load matching's dataset in SI: over ``R`` in ohm, ``P_e`` in W."""
+    from aeroharvest.model.si_parameters import si_parameter
+
+    scales = case.scales
+    ohm = 1.0 / si_parameter(case, "harvester.R").factor
+    data = dataset.assign_coords(lam=dataset["lam"] * ohm).rename({"lam": "R"})
+    data["R"].attrs["units"] = "ohm"
+    data["P_e"] = (data["P_e"] * scales.power).assign_attrs(units="W")
+    attrs = {"units_system": "SI", "speed": dataset.attrs["speed"] * scales.speed}
+    attrs |= {"speed_units": "m/s", "optimum_load": dataset.attrs["optimum_load"] * ohm}
+    attrs |= {"optimum_load_units": "ohm"}
+    attrs["optimum_power"] = dataset.attrs["optimum_power"] * scales.power
+    return data.assign_attrs(attrs)

@@ -15,6 +15,7 @@ from aeroharvest.model.aerodynamics import (
     WagnerApproximation,
 )
 from aeroharvest.model.aerodynamics.thin_airfoil import ATTACHED_FLOW_PITCH
+from aeroharvest.model.forcing import Forcing
 from aeroharvest.model.harvester import Harvester
 from aeroharvest.model.nonlinearity import StiffnessNonlinearity
 from aeroharvest.model.scales import Scales
@@ -106,6 +107,9 @@ class Case:
     scales : Scales or None, optional
         The reference quantities of a case described in SI units (an SI case file sets them):
         what turns its dimensionless answers into m/s, Hz, m, V and W. None: a dimensionless case.
+    forcing : Forcing or None, optional
+        A harmonic plunge force or base acceleration (:mod:`~aeroharvest.model.forcing`), which
+        the time-domain analyses integrate; None: the free section.
 
     Raises
     ------
@@ -132,8 +136,15 @@ class Case:
     initial: InitialConditions = field(default_factory=InitialConditions)
     name: str = "case"
     scales: Scales | None = None
+    forcing: Forcing | None = None
 
     def __post_init__(self) -> None:
+        if self.forcing is not None and not isinstance(self.forcing, Forcing):
+            raise ParameterError(
+                f"forcing = {self.forcing!r} must be a Forcing or None",
+                field="forcing",
+                value=self.forcing,
+            )
         if self.scales is not None and not isinstance(self.scales, Scales):
             raise ParameterError(
                 f"scales = {self.scales!r} must be Scales or None",
@@ -238,6 +249,8 @@ class Case:
         # Peters' inflow states always start at 0 (the indicial start): no initial key.
         given = InitialConditions.labels()
         out["initial"] = {k: getattr(self.initial, k) for k in self.state_labels if k in given}
+        if self.forcing is not None:
+            out["forcing"] = asdict(self.forcing)
         out["reading"] = self.aero.reading
         if self.scales is not None:
             out["scales"] = self.scales.to_dict()

@@ -24,7 +24,7 @@ from collections.abc import Mapping
 from numbers import Real
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, TypedDict
+from typing import Any, TypedDict, TypeVar
 
 from aeroharvest.model.aerodynamics import (
     AERODYNAMIC_MODELS,
@@ -36,6 +36,7 @@ from aeroharvest.model.aerodynamics import (
     WagnerApproximation,
 )
 from aeroharvest.model.case import Case, InitialConditions
+from aeroharvest.model.forcing import Forcing
 from aeroharvest.model.harvester import Harvester
 from aeroharvest.model.nonlinearity import DegreeOfFreedomStiffness, StiffnessNonlinearity
 from aeroharvest.model.structure import Structure
@@ -49,6 +50,8 @@ WAGNER = "wagner_"
 #: Values of one section's keys as a caller or a case file gives them: of any type here, each
 #: checked by the dataclass that takes it (the parts validate their fields on construction).
 SectionValues = dict[str, Any]
+#: The optional parts of a case, made from their section's keys.
+_Part = TypeVar("_Part", Harvester, Forcing)
 
 
 class _CaseParts(TypedDict, total=False):
@@ -57,6 +60,7 @@ class _CaseParts(TypedDict, total=False):
     structure: Structure
     aero: Aerodynamics
     harvester: Harvester | None
+    forcing: Forcing | None
     stiffness: StiffnessNonlinearity
     initial: InitialConditions
 
@@ -104,6 +108,7 @@ SCHEMA: Mapping[str, Mapping[str, bool]] = MappingProxyType(
         "stiffness.plunge": MappingProxyType(dict.fromkeys(DegreeOfFreedomStiffness.keys(), False)),
         "stiffness.pitch": MappingProxyType(dict.fromkeys(DegreeOfFreedomStiffness.keys(), False)),
         "initial": MappingProxyType(dict.fromkeys(InitialConditions.labels(), False)),
+        "forcing": MappingProxyType(_fields(Forcing)),
     }
 )
 #: Keys that only one aerodynamic model has, by model name.
@@ -123,8 +128,7 @@ COMMON_AERO = tuple(
     for key in _model_keys(AERODYNAMIC_MODELS[0])
     if all(key in _model_keys(model) for model in AERODYNAMIC_MODELS)
 )
-QUASI_STEADY_ONLY = MODEL_ONLY["quasi-steady"]
-UNSTEADY_ONLY = MODEL_ONLY["unsteady"]
+QUASI_STEADY_ONLY, UNSTEADY_ONLY = MODEL_ONLY["quasi-steady"], MODEL_ONLY["unsteady"]
 PETERS_ONLY = MODEL_ONLY["peters"]
 #: Keys that are not numbers, and so cannot be swept or continued.
 NON_NUMERIC = ("aero.model", "aero.extra_pitch_damping")
@@ -246,7 +250,7 @@ def value_of(case: Case, key: str) -> Any:
         return getattr(case.aero, name)
     part = _part(case, section)
     if part is None:
-        raise ParameterError(f"{key}: the case has no harvester", field=key)
+        raise ParameterError(f"{key}: the case has no {section}", field=key)
     return getattr(part, name)
 
 
@@ -263,23 +267,20 @@ MAX_KEY_VALUE = 1e100
 
 def _check_size(key: str, value: object, source: str = "") -> None:
     """A number beyond :data:`MAX_KEY_VALUE` is refused (the model's dataclasses check the rest)."""
-    if not isinstance(value, Real) or isinstance(value, bool):
-        return
-    try:
-        number = float(value)
+    try:  # not a number: the key's own check says so
+        number = float(value) if isinstance(value, Real) and not isinstance(value, bool) else 0.0
     except OverflowError:  # beyond floats: the key's own check says it is not finite
         return
-    if math.isfinite(number):
-        if abs(number) > MAX_KEY_VALUE:
-            where = f"{source}: " if source else ""
-            raise ParameterError(
-                f"{where}{key} = {value!r} is too large: a case key's value is at most "
-                f"{MAX_KEY_VALUE:g} in magnitude (no physical value of the dimensionless model is "
-                "near it)",
-                field=key,
-                value=value,
-                allowed=f"|value| <= {MAX_KEY_VALUE:g}",
-            )
+    if math.isfinite(number) and abs(number) > MAX_KEY_VALUE:
+        where = f"{source}: " if source else ""
+        raise ParameterError(
+            f"{where}{key} = {value!r} is too large: a case key's value is at most "
+            f"{MAX_KEY_VALUE:g} in magnitude (no physical value of the dimensionless model is "
+            "near it)",
+            field=key,
+            value=value,
+            allowed=f"|value| <= {MAX_KEY_VALUE:g}",
+        )
 
 
 def _grouped(values: Mapping[str, object]) -> dict[str, SectionValues]:
@@ -408,11 +409,9 @@ def with_values(
     if drop_harvester:
         parts["harvester"] = None
     elif "harvester" in given:
-        if case.harvester is None:
-            _required("harvester", given["harvester"], source)
-            parts["harvester"] = Harvester(**given["harvester"])
-        else:
-            parts["harvester"] = dataclasses.replace(case.harvester, **given["harvester"])
+        parts["harvester"] = _part_with(Harvester, case.harvester, given["harvester"], source)
+    if "forcing" in given:
+        parts["forcing"] = _part_with(Forcing, case.forcing, given["forcing"], source)
     degrees = {
         section.removeprefix("stiffness."): dataclasses.replace(
             getattr(case.stiffness, section.removeprefix("stiffness.")), **changes
@@ -432,6 +431,20 @@ def with_values(
     if initial:
         parts["initial"] = dataclasses.replace(case.initial, **initial)
     return dataclasses.replace(case, **parts) if parts else case
+
+
+def _part_with(cls: type[_Part], part: _Part | None, values: SectionValues, source: str) -> _Part:
+    """An optional part with ``values``: made (its required keys given) or replaced."""
+    if part is None:
+        _required(cls.__name__.lower(), values, source)  # the section is the part's name
+        return cls(**values)
+    return dataclasses.replace(part, **values)
+
+
+def _optional(cls: type[_Part], table: dict, source: str) -> _Part | None:
+    """An optional part (harvester, forcing) of a case file's table, None where it has none."""
+    section = cls.__name__.lower()
+    return cls(**_check_keys(section, table[section], source)) if section in table else None
 
 
 def _check_toml_type(key: str, value: object, source: str) -> None:
@@ -527,7 +540,7 @@ def case_from_table(table: dict, source: str = "case") -> Case:
                 f"{source}: unknown section or key {key!r}; allowed are "
                 f"{', '.join('[' + s + ']' for s in SCHEMA)} and {', '.join(TOP_LEVEL)}"
             )
-    for section in ("structure", "aero", "harvester", "initial"):
+    for section in ("structure", "aero", "harvester", "initial", "forcing"):
         if section in table and not isinstance(table[section], dict):  # before what is missing
             raise ParameterError(
                 f"{source}: [{section}] must be a table of keys, not {section} = {table[section]!r}"
@@ -540,9 +553,8 @@ def case_from_table(table: dict, source: str = "case") -> Case:
     model = check_choice("aero.model", aero_table.pop("model"), AERO_MODELS)
     _check_model_keys(model, aero_table, source)
     aero = _aerodynamics(model, aero_table)
-    harvester = None
-    if "harvester" in table:
-        harvester = Harvester(**_check_keys("harvester", table["harvester"], source))
+    harvester = _optional(Harvester, table, source)
+    forcing = _optional(Forcing, table, source)
     stiffness = _stiffness(table, source)
     initial = InitialConditions(**_check_keys("initial", table.get("initial", {}), source))
     name = table.get("name", Path(source).stem if source != "case" else "case")
@@ -555,6 +567,7 @@ def case_from_table(table: dict, source: str = "case") -> Case:
         stiffness=stiffness,
         initial=initial,
         name=name,
+        forcing=forcing,
     )
 
 

@@ -83,6 +83,14 @@ def in_unit(key: str, text: str, unit: str, source: str = "") -> float:
             value=text,
             allowed=f"a quantity in {unit}",
         )
+    elif unit == "Hz" and "radian" in str(quantity.units):  # 1 rad/s is 1/(2 pi) Hz
+        raise ParameterError(
+            f"{where}{key} = {text!r}: give a frequency (Hz, kHz), not an angular rate "
+            "(w rad/s is w / (2 pi) Hz)",
+            field=key,
+            value=text,
+            allowed="a quantity in Hz",
+        )
     try:
         converted = quantity.to(wanted)
     except pint.errors.DimensionalityError:

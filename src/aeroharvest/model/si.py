@@ -21,6 +21,11 @@ divided by ``m omega_h^2 b``, ``m omega_h^2 b^2`` and ``m omega_h^3 b^2 / V_r`` 
     mu = m / (span pi rho b^2)
     kappa = theta V_r / (k_h b)   eta = C_p V_r^2 / (k_h b^2)   lambda = R k_h omega_h b^2 / V_r^2
 
+and, for ``[forcing]`` (:mod:`~aeroharvest.model.forcing`)::
+
+    frequency = 2 pi f / omega_h    plunge_force = F / (m omega_h^2 b)
+    base_acceleration = a / (omega_h^2 b)
+
 with ``V_r`` = 1 V. Freeplay and preload are in m (plunge, ``/ b``) and rad (pitch); initial
 values in m, rad, m/s, rad/s and V (the aerodynamic lag states ``x1, x2`` stay dimensionless).
 Every value may be a number in the key's SI unit or a string with its unit (``"12.5 cm"``,
@@ -139,12 +144,31 @@ SI_SCHEMA: Mapping[str, Mapping[str, SIKey]] = MappingProxyType(
                 "v": SIKey("V", "voltage, V", 0.0, ANY_REAL),
             }
         ),
+        "forcing": MappingProxyType(
+            {
+                "frequency": SIKey("Hz", "forcing frequency, Hz"),
+                "plunge_force": SIKey("N", "amplitude of the plunge force, N", 0.0, ANY_REAL),
+                "base_acceleration": SIKey(
+                    "m/s^2", "amplitude of the mount's acceleration, m/s^2", 0.0, ANY_REAL
+                ),
+            }
+        ),
     }
 )
 #: The ``aero`` keys an SI case takes as a dimensionless case does (``mu`` and ``a`` are made).
 PASSED_AERO = tuple(k for k in SCHEMA["aero"] if k not in ("mu", "a", "max_pitch"))
 #: Where ``a`` and ``max_pitch`` go; every other SI key has a section of the same name.
-_SECTIONS = ("structure", "stiffness.plunge", "stiffness.pitch", "aero", "harvester", "initial")
+_SECTIONS = (
+    "structure",
+    "stiffness.plunge",
+    "stiffness.pitch",
+    "aero",
+    "harvester",
+    "initial",
+    "forcing",
+)
+#: The sections an SI case may leave out altogether.
+_OPTIONAL = ("harvester", "forcing")
 
 
 def _number(key: str, value: object, spec: SIKey, source: str) -> float:
@@ -197,7 +221,7 @@ def _values(table: Mapping, source: str) -> dict[str, dict[str, Any]]:
             )
     out: dict[str, dict[str, Any]] = {}
     for section in _SECTIONS:
-        if section == "harvester" and "harvester" not in table:
+        if section in _OPTIONAL and section not in table:
             continue
         given = _section(table, section)
         specs = SI_SCHEMA[section]
@@ -353,6 +377,13 @@ def case_from_si(table: Mapping, source: str = "case") -> Case:
             "eta": c_p * volt**2 / (k_h * b**2),
             "lam": r * k_h * omega_h * b**2 / volt**2,
         }
+    if "forcing" in values:
+        forcing = values["forcing"]
+        dimensionless["forcing"] = {
+            "frequency": 2.0 * math.pi * forcing["frequency"] / omega_h,
+            "plunge_force": forcing["plunge_force"] / (m * omega_h**2 * b),
+            "base_acceleration": forcing["base_acceleration"] / (omega_h**2 * b),
+        }
     try:
         case = case_from_table(dimensionless, source)
     except ParameterError as exc:
@@ -450,4 +481,11 @@ def si_from_case(case: Case) -> dict:
     if not out["stiffness"]:
         del out["stiffness"]
     out["initial"] = initial
+    if case.forcing is not None:
+        f = case.forcing
+        out["forcing"] = {
+            "frequency": f.frequency * omega_h / (2.0 * math.pi),
+            "plunge_force": f.plunge_force * m * omega_h**2 * b,
+            "base_acceleration": f.base_acceleration * omega_h**2 * b,
+        }
     return out

@@ -24,6 +24,7 @@ import numpy as np
 
 from aeroharvest.integrators.vector_field import FieldStack, Term, VectorField, signature_of
 from aeroharvest.model.case import Case
+from aeroharvest.model.forcing import FORCING_LABELS, FORCING_START, drive, forcing_columns
 from aeroharvest.model.loads import LinearLoads, impedance_doc, speed_expansion
 from aeroharvest.model.nonlinearity import RestoringTerm, restoring_terms
 
@@ -309,6 +310,92 @@ class AeroelasticSystem:
         """
         template = VectorField(matrix=np.zeros((self.size, self.size)), terms=self.terms)
         return FieldStack.repeat(template, self.state_matrices(speeds))
+
+    @property
+    def driven_labels(self) -> tuple[str, ...]:
+        """The states a time-domain run integrates: :attr:`labels`, then with a forcing its phase.
+
+        Returns
+        -------
+        tuple of str
+            The labels, followed by ``forcing_cos, forcing_sin`` for a case with ``forcing``.
+        """
+        return self.labels + (FORCING_LABELS if self.case.forcing is not None else ())
+
+    def forcing_columns(self, speed: float) -> np.ndarray:
+        """The forcing's columns ``B`` on ``(cos, sin)`` of its phase, in state order.
+
+        Parameters
+        ----------
+        speed : float
+            ``U/(omega_h b)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n, 2)``; zero for a case without forcing.
+        """
+        if self.case.forcing is None:
+            return np.zeros((self.size, 2))
+        return forcing_columns(
+            self.case.forcing,
+            total_mass=self.mass_matrix(),
+            structure_mass=self.case.structure.mass_matrix(),
+            aero=self.parts(speed)[0],
+            size=self.size,
+        )
+
+    def driven_field(self, speed: float) -> VectorField:
+        """What a time-domain run integrates: :meth:`vector_field`, forced where the case is.
+
+        With a ``forcing``, its phase states and columns are added (:mod:`~aeroharvest.model.forcing`).
+
+        Parameters
+        ----------
+        speed : float
+            ``U/(omega_h b)``.
+
+        Returns
+        -------
+        VectorField
+            Of :attr:`driven_labels`.
+        """
+        field = self.vector_field(speed)
+        forcing = self.case.forcing
+        if forcing is None:
+            return field
+        matrix = drive(field.matrix, self.forcing_columns(speed), forcing)
+        return VectorField(matrix=matrix, terms=self.driven_terms)
+
+    @functools.cached_property
+    def driven_terms(self) -> tuple[Term, ...]:
+        """The nonlinear terms in the layout of :attr:`driven_labels`."""
+        extra = len(self.driven_labels) - self.size
+        if not extra:
+            return self.terms
+        return tuple(
+            Term(index=t.index, vector=np.concatenate([t.vector, np.zeros(extra)]), shape=t.shape)
+            for t in self.terms
+        )
+
+    def driven_state(self, state: np.ndarray | None = None) -> np.ndarray:
+        """A start in the layout of :attr:`driven_labels`.
+
+        Parameters
+        ----------
+        state : numpy.ndarray, optional
+            The section's states (the forcing's phase then starts at 0) or all of
+            :attr:`driven_labels`; default the case's initial conditions.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(len(driven_labels),)``.
+        """
+        y0 = self.initial_state() if state is None else np.asarray(state, dtype=float)
+        if y0.shape == (self.size,) and self.case.forcing is not None:
+            y0 = np.concatenate([y0, FORCING_START])
+        return y0
 
     def initial_state(self) -> np.ndarray:
         """The case's initial conditions in state order.

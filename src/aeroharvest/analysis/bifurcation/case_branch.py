@@ -20,6 +20,7 @@ from aeroharvest.analysis.validity import branch_warning, with_warnings
 from aeroharvest.integrators.driver import flow
 from aeroharvest.model import Case
 from aeroharvest.model.case import check_case
+from aeroharvest.model.forcing import check_unforced
 from aeroharvest.status import BranchStatus, CycleStatus, HopfStatus
 from aeroharvest.validation import ParameterError, check_range
 
@@ -201,6 +202,7 @@ def continue_cycles(
     ('reached', [])
     """
     case = check_case(case)
+    check_unforced(case, "a branch of limit cycles")
     settings = settings or ContinuationSettings()
     if isinstance(start, LimitCycle):
         if parameter != "speed" and speed is None:

@@ -50,6 +50,7 @@ from aeroharvest.integrators import Trajectory
 from aeroharvest.integrators.kernels import MAX_STEPS, STEP_TOO_SMALL, SUCCESS
 from aeroharvest.model import Case
 from aeroharvest.model.case import check_case
+from aeroharvest.model.forcing import check_unforced
 from aeroharvest.status import CycleStatus
 from aeroharvest.validation import ParameterError, check_range
 
@@ -364,6 +365,7 @@ def limit_cycle(
     'decaying'
     """
     case = check_case(case)
+    check_unforced(case, "a limit cycle")
     settings = settings or CycleSettings()
     speed = check_range("speed", speed, at_least=0.0)
     labels = case.state_labels

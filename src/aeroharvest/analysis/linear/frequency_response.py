@@ -1,16 +1,23 @@
-"""The exact linear frequency response to a harmonic plunge force: a shaker test, at any speed.
+"""The exact linear frequency response to a harmonic plunge force or base acceleration: a shaker
+test, at any speed.
 
 A force ``f cos(Omega tau)`` on the plunge (dimensionless: ``F / (m omega_h^2 b)``, on the right of
-Eq. (1)'s plunge row) drives the linearised section. With every internal state eliminated, the
-reduced impedance :meth:`~aeroharvest.model.system.AeroelasticSystem.impedance` ``Z(s)`` on
-``(h, alpha)`` (structure, the aerodynamic model's own, exact for Theodorsen's, and the circuit's)
-gives the response from the transfer function itself, with no time integration::
+Eq. (1)'s plunge row), or an acceleration ``a cos(Omega tau)`` of the mount (``a / (omega_h^2 b)``;
+``h`` is then relative to the mount, :mod:`~aeroharvest.model.forcing`), drives the linearised
+section. With every internal state eliminated, the reduced impedance
+:meth:`~aeroharvest.model.system.AeroelasticSystem.impedance` ``Z(s)`` on ``(h, alpha)``
+(structure, the aerodynamic model's own, exact for Theodorsen's, and the circuit's) gives the
+response from the transfer function itself, with no time integration::
 
-    Z(i Omega) [h, alpha]^T = [f, 0]^T,      v = -kappa i Omega h / (eta i Omega + 1/lambda)
+    Z(i Omega) [h, alpha]^T = [f, 0]^T                                  (plunge force)
+    Z(i Omega) [h, alpha]^T = (-M_s + Z_a(i Omega) / Omega^2) e_h a    (base acceleration)
+    v = -kappa i Omega h / (eta i Omega + 1/lambda)
 
-per unit ``f``: complex amplitudes ``h``, ``alpha``, ``v``, and the mean powers over a cycle,
+(``M_s`` the structure's mass matrix, ``Z_a`` the air's impedance: the inertia and the air see the
+absolute motion ``h - a e_h / Omega^2``, the springs and the circuit the relative one), per unit
+``f`` or ``a``: complex amplitudes ``h``, ``alpha``, ``v``, and the mean powers over a cycle,
 ``P_h = zeta_h Omega^2 |h|^2 / 2``, ``P_alpha = zeta_alpha Omega^2 |alpha|^2 / 2`` and
-``P_e = |v|^2 / (2 lambda)`` (Eq. (4) of a harmonic motion), per unit ``f^2``. The structural
+``P_e = |v|^2 / (2 lambda)`` (Eq. (4) of a harmonic motion), per unit ``f^2`` (``a^2``). The structural
 nonlinearities do not enter (they vanish at the linearisation about rest).
 
 The resonance frequencies at short circuit (the section without the circuit, ``R -> 0``) and at
@@ -30,7 +37,10 @@ from aeroharvest.model import AeroelasticSystem, Case
 from aeroharvest.model.case import check_case
 from aeroharvest.results import Outcome
 from aeroharvest.status import FrequencyResponseStatus
-from aeroharvest.validation import ParameterError, check_range
+from aeroharvest.validation import ParameterError, check_choice, check_range
+
+#: What drives the section: the keys of ``[forcing]`` (:mod:`~aeroharvest.model.forcing`).
+INPUTS = ("plunge_force", "base_acceleration")
 
 #: An open circuit: ``eta lambda`` this many times the slowest time of the section (``1``).
 OPEN_CIRCUIT = 1e12
@@ -38,7 +48,7 @@ OPEN_CIRCUIT = 1e12
 
 @dataclass(frozen=True, eq=False)
 class FrequencyResponse(Outcome):
-    """The response of the linearised section to a harmonic plunge force, per unit force.
+    """The response of the linearised section to a harmonic input, per unit input.
 
     Parameters
     ----------
@@ -56,6 +66,9 @@ class FrequencyResponse(Outcome):
         Frequencies ``Omega / omega_h`` of the oscillatory modes with the circuit shorted.
     open_circuit : tuple of float
         The same with the circuit open (the case's own without a harvester).
+    input : str, optional
+        What drives it: ``"plunge_force"`` (per unit ``f``) or ``"base_acceleration"`` (per unit
+        ``a``, ``h`` relative to the mount).
     status : FrequencyResponseStatus, optional
         ``"computed"``.
     message : str, optional
@@ -81,6 +94,7 @@ class FrequencyResponse(Outcome):
     v: np.ndarray | None
     short_circuit: tuple[float, ...]
     open_circuit: tuple[float, ...]
+    input: str = "plunge_force"
     status: FrequencyResponseStatus = FrequencyResponseStatus.COMPUTED
     message: str = "the response was computed at every frequency"
 
@@ -139,6 +153,7 @@ class FrequencyResponse(Outcome):
         """
         return {
             "speed": self.speed,
+            "input": self.input,
             "frequencies": self.frequencies.tolist(),
             "amplitude": {k: np.abs(z).tolist() for k, z in self.responses().items()},
             "phase": {k: np.angle(z).tolist() for k, z in self.responses().items()},
@@ -171,6 +186,7 @@ class FrequencyResponse(Outcome):
             coords={"frequency": self.frequencies},
             attrs={
                 "analysis": "frequency-response",
+                "input": self.input,
                 "status": str(self.status),
                 "message": self.message,
                 "speed": self.speed,
@@ -190,8 +206,10 @@ def _modes(case: Case, speed: float) -> tuple[float, ...]:
     return tuple(sorted(float(w) for w in values.imag if w > OSCILLATORY))
 
 
-def frequency_response(case: Case, speed: float, frequencies) -> FrequencyResponse:
-    """The exact linear response to a harmonic plunge force (module docstring).
+def frequency_response(
+    case: Case, speed: float, frequencies, input: str = "plunge_force"
+) -> FrequencyResponse:
+    """The exact linear response to a harmonic plunge force or base acceleration (module docstring).
 
     Parameters
     ----------
@@ -202,17 +220,19 @@ def frequency_response(case: Case, speed: float, frequencies) -> FrequencyRespon
         ``U / (omega_h b)``, 0 for a wind-off shaker test.
     frequencies : array_like
         Forcing frequencies ``Omega / omega_h``, each > 0.
+    input : str, optional
+        ``"plunge_force"`` or ``"base_acceleration"`` (:data:`INPUTS`).
 
     Returns
     -------
     FrequencyResponse
-        Complex amplitudes per unit force, the mean powers, and the short- and open-circuit
+        Complex amplitudes per unit input, the mean powers, and the short- and open-circuit
         resonance frequencies.
 
     Raises
     ------
     ParameterError
-        For a negative speed, or a frequency that is not positive and finite.
+        For a negative speed, a frequency that is not positive and finite, or an unknown input.
 
     Examples
     --------
@@ -223,6 +243,7 @@ def frequency_response(case: Case, speed: float, frequencies) -> FrequencyRespon
     """
     case = check_case(case)
     speed = check_range("speed", speed, at_least=0.0, meaning="U/(omega_h b)")
+    input = check_choice("input", input, INPUTS)
     omega = np.atleast_1d(np.asarray(frequencies, dtype=float))
     if omega.ndim != 1 or omega.size == 0:
         raise ParameterError(
@@ -232,9 +253,13 @@ def frequency_response(case: Case, speed: float, frequencies) -> FrequencyRespon
         check_range("frequencies", float(w), above=0.0, meaning="Omega / omega_h")
     system = AeroelasticSystem(case)
     states = np.empty((omega.size, 2), dtype=complex)
+    inertia = case.structure.mass_matrix()[:, 0]
     for k, w in enumerate(omega):
         impedance, _ = system.impedance(1j * w, speed)
-        states[k] = np.linalg.solve(impedance, np.array([1.0, 0.0], dtype=complex))
+        drive = np.array([1.0, 0.0], dtype=complex)
+        if input == "base_acceleration":  # the inertia and the air see h - e_h / w^2
+            drive = -inertia + case.aero.impedance(1j * w, speed)[0][:, 0] / w**2
+        states[k] = np.linalg.solve(impedance, drive)
     harvester = case.harvester
     v = None
     if harvester is not None:
@@ -256,4 +281,6 @@ def frequency_response(case: Case, speed: float, frequencies) -> FrequencyRespon
         v=v,
         short_circuit=short,
         open_circuit=opened,
+        input=input,
+        message=f"the response to a unit {input.replace('_', ' ')} was computed at every frequency",
     )

@@ -232,6 +232,17 @@ def interpolate_state(t, y, dy, when: float) -> np.ndarray:
 _GAUSS_NODES, _GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(4)
 
 
+def gauss_points(t) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre weights and times, 4 per interval of ``t``: ``sum(weights * g(times))``
+    integrates ``g`` over ``[t[0], t[-1]]`` (exactly for polynomials of degree 7 on each interval).
+    """
+    t = np.asarray(t, float)
+    h = np.diff(t)
+    times = t[:-1, None] + h[:, None] * (0.5 * (_GAUSS_NODES + 1.0))[None, :]
+    weights = 0.5 * h[:, None] * _GAUSS_WEIGHTS[None, :]
+    return weights.reshape(-1), times.reshape(-1)
+
+
 def hermite_quadrature_points(t, y, dy):
     """Gauss-Legendre points (4 per interval) on the Hermite interpolant of every state.
 

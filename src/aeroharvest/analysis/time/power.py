@@ -32,7 +32,7 @@ def exact_window(
     Means over whole cycles then start and end at the cycle's own times (peaks found to sub-step
     accuracy), not at the nearest samples.
     """
-    field = AeroelasticSystem(case).vector_field(speed)
+    field = AeroelasticSystem(case).driven_field(speed)  # with a forcing's phase states
     inside = (t > start) & (t < stop)
     ends = [interpolate_state(t, y, dy, when) for when in (start, stop)]
     ends_dy = [field(e) for e in ends]
@@ -44,8 +44,12 @@ def exact_window(
 
 def mean_powers(case: Case, t: np.ndarray, y: np.ndarray, dy: np.ndarray) -> dict[str, float]:
     """Time means of ``P_h``, ``P_alpha`` (and ``P_e`` with a harvester) over ``[t[0], t[-1]]``."""
+    return quadrature_powers(case, *hermite_quadrature_points(t, y, dy))
+
+
+def quadrature_powers(case: Case, weights: np.ndarray, states: np.ndarray) -> dict[str, float]:
+    """:func:`mean_powers` from the states at quadrature points with their weights."""
     system = AeroelasticSystem(case)
-    weights, states = hermite_quadrature_points(t, y, dy)
     span = weights.sum()
     structure = case.structure
     out = {
@@ -101,3 +105,23 @@ def restoring_powers(case: Case, t: np.ndarray, y: np.ndarray, dy: np.ndarray) -
         key = f"{term.state}:{term.shape.kind}"
         out[key] = out.get(key, 0.0) + float(weights @ (force * rate) / span)
     return out
+
+
+def forcing_power(case: Case, speed: float, weights: np.ndarray, states: np.ndarray) -> float:
+    """Mean power ``<G . q'>`` of the case's forcing (:mod:`~aeroharvest.model.forcing`) on the
+    section: ``G`` the generalised force of its columns, ``q'`` the rates of ``(h, alpha)``; from
+    the states (with the forcing's phase) at quadrature points with their weights.
+
+    Over whole periods of a settled response it balances ``P_h + P_alpha + P_e`` less the power of
+    the aerodynamic loads of the section's own motion. 0 for a case without forcing.
+    """
+    system = AeroelasticSystem(case)
+    if case.forcing is None:
+        return 0.0
+    span = weights.sum()
+    force = system.mass_matrix() @ system.forcing_columns(speed)[2:4]  # (h, alpha) x (c, s)
+    labels = system.driven_labels
+    phase = states[:, [labels.index("forcing_cos"), labels.index("forcing_sin")]]
+    rates = states[:, [labels.index("h_dot"), labels.index("alpha_dot")]]
+    power = np.sum((phase @ force.T) * rates, axis=1)
+    return float(weights @ power / span)

@@ -19,6 +19,7 @@ from aeroharvest.integrators import FieldStack, VectorField
 from aeroharvest.integrators.batch import integrate_batch
 from aeroharvest.model import AeroelasticSystem, Case
 from aeroharvest.model.case import distinct
+from aeroharvest.model.forcing import drive
 from aeroharvest.model.impedance_stack import state_matrices
 from aeroharvest.validation import ParameterError, check_bool, check_range
 
@@ -151,15 +152,23 @@ def _batch(
     for case in uniques:
         system = built.get(case)  # the one its kernel key was built from, if any
         systems.append(AeroelasticSystem(case) if system is None else system)
-    labels = systems[0].labels
-    templates = [VectorField(matrix=np.eye(len(labels)), terms=s.terms) for s in systems]
+    labels = systems[0].driven_labels  # one layout per group: all have a forcing or none
+    templates = [VectorField(matrix=np.eye(len(labels)), terms=s.driven_terms) for s in systems]
+    matrices = state_matrices(cases, speeds)  # AeroelasticSystem.state_matrix's bits, stacked
+    if cases[0].forcing is not None:  # the phase states and the forcing's columns
+        matrices = np.array(
+            [
+                drive(a, systems[k].forcing_columns(u), uniques[k].forcing)
+                for a, k, u in zip(matrices, which.tolist(), speeds, strict=True)
+            ]
+        )
     stack = FieldStack(
-        matrices=state_matrices(cases, speeds),  # AeroelasticSystem.state_matrix's bits, stacked
+        matrices=matrices,
         vectors=np.array([t.vectors() for t in templates])[which],
         parameters=np.array([t.parameters() for t in templates])[which],
         template=templates[0],
     )
-    y0s = np.array([s.initial_state() for s in systems])[which]
+    y0s = np.array([s.driven_state() for s in systems])[which]
     n_steps = int(round(settings.t_end / settings.dt))
     window = int(round(settings.window / settings.dt))
     result = integrate_batch(
@@ -190,7 +199,7 @@ def _batch(
     if "v" in labels:  # one layout per group: all have a harvester or none
         lam = per_run([c.harvester.lam for c in uniques])
         columns["P_e"] = (mean_square[:, labels.index("v")] / lam).tolist()
-    for j, label in enumerate(labels):
+    for j, label in enumerate(labels[: len(cases[0].state_labels)]):  # the section's states
         columns[f"max_abs_{label}"] = result.max_abs[:, j].tolist()
     names = list(columns)
     rows = [dict(zip(names, values, strict=True)) for values in zip(*columns.values(), strict=True)]

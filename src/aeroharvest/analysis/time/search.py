@@ -33,6 +33,7 @@ from aeroharvest.integrators import IntegratorSettings
 from aeroharvest.integrators.driver import MAX_TIME, steps_for
 from aeroharvest.model import Case
 from aeroharvest.model.case import check_case
+from aeroharvest.model.forcing import check_unforced
 from aeroharvest.processes import Interrupted, stop_at_safe_points
 from aeroharvest.results import Outcome, scalar_dataset
 from aeroharvest.status import RunStatus, SearchStatus
@@ -305,6 +306,7 @@ def nonlinear_flutter_search(
     ('found', 2.04, True)
     """
     case = check_case(case)
+    check_unforced(case, "the search for the nonlinear flutter speed")
     settings = settings or SearchSettings()
     if settings.signal not in case.state_labels:
         raise ParameterError(
@@ -569,6 +571,7 @@ def nonlinear_flutter_search_batch(
     settings = settings or SearchSettings()
     cases = list(cases)
     for case in cases:
+        check_unforced(case, "the search for the nonlinear flutter speed")
         if settings.signal not in case.state_labels:
             raise ParameterError(
                 f"search.signal = {settings.signal!r} is not a state: choose "

@@ -39,8 +39,9 @@ def _check_bound(value: float) -> None:
 def state_bounds(case: Case, displacement_bound: float = DISPLACEMENT_BOUND) -> np.ndarray:
     """Per-state bounds: ``displacement_bound`` on ``h`` and ``alpha``, none on the rest."""
     _check_bound(displacement_bound)
-    bounds = np.full(len(case.state_labels), np.inf)
-    bounds[[case.state_labels.index("h"), case.state_labels.index("alpha")]] = displacement_bound
+    labels = AeroelasticSystem(case).driven_labels  # with a forcing's phase states
+    bounds = np.full(len(labels), np.inf)
+    bounds[[labels.index("h"), labels.index("alpha")]] = displacement_bound
     return bounds
 
 
@@ -226,7 +227,8 @@ def simulate(
 
     Solves ``y' = A(U) y + sum_t g_t phi_t(y)`` (Eq. (3) of the seed paper with the structural
     nonlinearities of the case, the paper's cubic plunge stiffness among them) in dimensionless
-    time ``tau = omega_h t``.
+    time ``tau = omega_h t``; a case's ``forcing`` adds its phase states and columns
+    (:mod:`~aeroharvest.model.forcing`).
 
     Parameters
     ----------
@@ -244,7 +246,9 @@ def simulate(
     displacement_bound : float, optional
         Largest ``|h|``, ``|alpha|`` before the run stops as unbounded (> 0).
     initial_state : numpy.ndarray, optional
-        Start here instead of the case's initial conditions (state order of ``case.state_labels``).
+        Start here instead of the case's initial conditions (state order of ``case.state_labels``;
+        for a case with ``forcing``, its phase ``forcing_cos, forcing_sin`` may follow, default
+        ``1, 0``).
     **integrator_options
         The options of :class:`~aeroharvest.integrators.IntegratorSettings`, as keywords.
 
@@ -265,14 +269,16 @@ def simulate(
         raise ParameterError("give the integrator as integrator=... or as keywords, not both")
     settings = integrator or IntegratorSettings.from_options(**integrator_options)
     system = AeroelasticSystem(case)
-    y0 = system.initial_state() if initial_state is None else np.asarray(initial_state, float)
-    if y0.shape != (system.size,):
+    y0 = system.driven_state(initial_state)
+    labels = system.driven_labels
+    if y0.shape != (len(labels),):
+        more = f" (or {system.size}: the forcing's phase then starts at 0)" if case.forcing else ""
         raise ParameterError(
-            f"initial_state has shape {y0.shape}: {system.size} values are needed "
-            f"({', '.join(system.labels)})"
+            f"initial_state has shape {y0.shape}: {len(labels)} values are needed "
+            f"({', '.join(labels)}){more}"
         )
     run = integrate(
-        system.vector_field(speed),
+        system.driven_field(speed),
         y0,
         t_end=t_end,
         settings=settings,
@@ -300,7 +306,7 @@ def simulate(
         speed=speed,
         t=run.t,
         y=run.y,
-        labels=system.labels,
+        labels=labels,
         status=STATUS_NAMES[run.status],
         message=with_warnings(run.message, warnings),
         warnings=warnings,
