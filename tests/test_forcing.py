@@ -369,3 +369,70 @@ def test_the_load_command_answers_an_si_rig_in_ohm_and_milliwatts(tmp_path):
     assert text.exit_code == 0 and "R [ohm]" in text.stdout and "mW" in text.stdout
     short = runner.invoke(main, ["load", str(path), "--speed", "5", "--loads", "1e3:1e4:3"])
     assert short.exit_code == 3 and "at-bound" in short.stdout
+
+
+def test_settings_of_an_si_case_are_in_seconds_and_metres_per_second(tmp_path):
+    """sweep --setting t_end, window and dt in s give the twin's run with them over 1/omega_h;
+    lco --setting chunk in s likewise (review M7)."""
+    path = tmp_path / "rig.toml"
+    path.write_text(SI_RIG + "plunge_force = 0.3\n")
+    case = ah.load_case(path)
+    time = case.scales.time
+    twin = tmp_path / "twin.toml"
+    twin.write_text(ah.to_toml(case.with_scales(None)))
+    runner = CliRunner()
+    hertz = [w * case.scales.omega_h / (2 * math.pi) for w in (0.9, 1.0)]
+    common = ["--quantity", "response"]
+    si = runner.invoke(
+        main,
+        ["sweep", str(path), *common, "--vary", f"speed={case.scales.speed!r}"]
+        + ["--vary", f"forcing.frequency={hertz[0]!r},{hertz[1]!r}"]
+        + [f"--setting=t_end={400 * time!r}", f"--setting=window={100 * time!r}"]
+        + [f"--setting=dt={0.02 * time!r}", "--out", str(tmp_path / "si.nc")],
+    )
+    assert si.exit_code == 0, si.output
+    plain = runner.invoke(
+        main,
+        ["sweep", str(twin), *common, "--vary", "speed=1.0", "--vary", "forcing.frequency=0.9,1"]
+        + ["--setting", "t_end=400"]
+        + ["--setting", "window=100", "--out", str(tmp_path / "twin.nc")],
+    )
+    assert plain.exit_code == 0, plain.output
+    import xarray as xr
+
+    with xr.open_dataset(tmp_path / "si.nc") as a, xr.open_dataset(tmp_path / "twin.nc") as b:
+        np.testing.assert_allclose(
+            a["P_e"].values.ravel(), b["P_e"].values.ravel() * case.scales.power, rtol=1e-9
+        )
+    from aeroharvest.units import settings_in_groups
+
+    given = settings_in_groups(
+        ah.CycleSettings, {"chunk": 2.0, "max_step": 0.1, "signal": "h"}, case.scales
+    )
+    assert given == {"chunk": 2.0 / time, "max_step": 0.1 / time, "signal": "h"}
+    flutter = settings_in_groups(ah.FlutterSettings, {"step": 0.5}, case.scales)
+    assert flutter["step"] == pytest.approx(0.5 / case.scales.speed, rel=1e-15)
+
+
+def test_the_si_window_means_are_the_si_history_s_own_means(tmp_path):
+    """Independent of the scales: from the SI history on file (t in s, h_dot in m/s, v in V),
+    c_h <h_dot^2>, <v^2>/R and <F cos(2 pi f t) h_dot> by the trapezoidal rule over the window are
+    the JSON's P_h, P_e and P_forcing in W (review T2)."""
+    path = tmp_path / "rig.toml"
+    path.write_text(SI_RIG + 'plunge_force = "0.3 N"\n')
+    out = tmp_path / "run.nc"
+    args = ["simulate", str(path), "--speed", "0", "--t-end", "20", "--window", "5", "--json"]
+    document = _json(CliRunner().invoke(main, args + ["--dt", "1e-4", "--out", str(out)]))
+    import xarray as xr
+
+    with xr.open_dataset(out) as run:
+        t, h_dot, v = (run[k].values for k in ("time", "h_dot", "v"))
+        assert run["h_dot"].attrs["units"] == "m/s" and run["time"].attrs["units"] == "s"
+    inside = t >= document["window"][0] - 1e-12
+    t, h_dot, v = t[inside], h_dot[inside], v[inside]
+    span = t[-1] - t[0]
+    means = document["window_means"]
+    assert np.trapezoid(1.5 * h_dot**2, t) / span == pytest.approx(means["P_h"], rel=1e-6)
+    assert np.trapezoid(v**2 / 1e5, t) / span == pytest.approx(means["P_e"], rel=1e-6)
+    force = 0.3 * np.cos(2 * np.pi * 4.0 * t)
+    assert np.trapezoid(force * h_dot, t) / span == pytest.approx(means["P_forcing"], rel=1e-6)

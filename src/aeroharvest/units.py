@@ -11,6 +11,7 @@ dataset's attributes). Numbers inside a result's message stay dimensionless.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from numbers import Real
 
 from aeroharvest.model.scales import STATE_KINDS, Scales
 from aeroharvest.model.si_parameters import SIParameter
@@ -183,3 +184,46 @@ def _scaled(value, factor: float):
     if isinstance(value, bool) or not isinstance(value, int | float):
         return value  # a word (a status, a label) has no unit
     return value * factor
+
+
+def settings_in_groups(kind: type, values: Mapping[str, object], scales: Scales) -> dict:
+    """Settings given for an SI case (times in s, speeds in m/s, lengths in m) in the groups.
+
+    Parameters
+    ----------
+    kind : type
+        The settings class (its ``UNITS``: the kind of quantity of each field with a unit, and
+        :class:`~aeroharvest.integrators.settings.IntegratorSettings`' for the integrator's
+        options of settings that have an ``integrator``).
+    values : mapping
+        Field names (or integrator options) and their values, in SI.
+    scales : Scales
+        The case's scales.
+
+    Returns
+    -------
+    dict
+        The same keys, every number with a unit divided by its scale; the others as given (the
+        settings check them).
+
+    Examples
+    --------
+    >>> import aeroharvest as ah
+    >>> from aeroharvest.units import settings_in_groups
+    >>> scales = ah.Scales(b=0.5, mass=2.0, omega_h=10.0)
+    >>> settings_in_groups(ah.MarchSettings, {"settle_time": 30.0, "method": "rk4"}, scales)
+    {'settle_time': 300.0, 'method': 'rk4'}
+    """
+    from aeroharvest.integrators.settings import IntegratorSettings
+
+    units = dict(getattr(kind, "UNITS", {}))
+    fields = getattr(kind, "__dataclass_fields__", {})
+    if kind is IntegratorSettings or "integrator" in fields:
+        units = dict(IntegratorSettings.UNITS) | units
+    out = {}
+    for key, value in values.items():
+        unit = units.get(key)
+        if unit is not None and isinstance(value, Real) and not isinstance(value, bool):
+            value = float(value) / scales.factor(unit)[0]
+        out[key] = value
+    return out

@@ -138,7 +138,7 @@ def hopf(
         check_speed("--speed", speed)
     if bounds is not None:
         _check_values(resolved, parameter, bounds, "--range", speed)
-    settings = apply_settings(FlutterSettings(), setting_pairs, HOPF_OWN)
+    settings = apply_settings(FlutterSettings(), setting_pairs, HOPF_OWN, resolved.scales)
     check_work(hopf_work(settings if parameter == "speed" else None))
     result = find(resolved, parameter, speed=speed, range=bounds, settings=settings)
     before_output()
@@ -248,7 +248,7 @@ def branch(
     _check_values(resolved, parameter, at_values, "--at", speed)
     if bounds is not None:
         _check_values(resolved, parameter, bounds, "--hopf-range", speed)
-    settings = apply_settings(ContinuationSettings(), setting_pairs)
+    settings = apply_settings(ContinuationSettings(), setting_pairs, scales=resolved.scales)
     check_work(branch_work(resolved, max_points, from_lco))
     start: str | LimitCycle = "hopf"
     if from_lco is not None:

@@ -113,7 +113,7 @@ def lco(
             value=exc.value,
         ) from None
     own = {"max_time": "--max-time", "method": "--method", "dt": "--dt", "rtol": "--rtol"}
-    settings = apply_settings(settings, setting_pairs, own | {"atol": "--atol"})
+    settings = apply_settings(settings, setting_pairs, own | {"atol": "--atol"}, scales)
     integrator = settings.integrator
     check_speed("speed", speed)
     check_history_memory(

@@ -79,7 +79,9 @@ def flutter(case, assignments, no_harvester, max_speed, as_json, setting_pairs=(
         max_speed=200.0 if max_speed is None else _dimensionless(resolved.scales, max_speed),
         compare_theodorsen=True,
     )
-    settings = apply_settings(settings, setting_pairs, {"max_speed": "--max-speed"})
+    settings = apply_settings(
+        settings, setting_pairs, {"max_speed": "--max-speed"}, resolved.scales
+    )
     check_work(flutter_work(settings))
     result = linear_flutter(resolved, settings)
     before_output()

@@ -88,7 +88,10 @@ def setting_keys(kind: type) -> tuple[str, ...]:
 
 
 def apply_settings(
-    settings: Any, pairs: Iterable[str], own_flags: Mapping[str, str] | None = None
+    settings: Any,
+    pairs: Iterable[str],
+    own_flags: Mapping[str, str] | None = None,
+    scales: Any = None,
 ) -> Any:
     """``settings`` with the ``--setting`` pairs applied (validated by the settings themselves).
 
@@ -101,6 +104,9 @@ def apply_settings(
     own_flags : mapping, optional
         Key to the command's own flag for it (``{"max_time": "--max-time"}``): such a key is
         refused by ``--setting``, so that one value has one place.
+    scales : Scales, optional
+        An SI case's: the values of fields with a unit are in SI
+        (:func:`aeroharvest.units.settings_in_groups`).
 
     Raises
     ------
@@ -123,6 +129,10 @@ def apply_settings(
                 f"--setting {key!r} is not a setting of this command; allowed are "
                 f"{', '.join(k for k in allowed if k not in (own_flags or {}))}"
             )
+    if scales is not None:
+        from aeroharvest.units import settings_in_groups
+
+        given = settings_in_groups(kind, given, scales)
     try:
         if kind is IntegratorSettings:
             return IntegratorSettings.from_options(settings, **given)
@@ -226,6 +236,6 @@ class _SettingHelp(click.Option):
         keys = [k for k in declared_setting_keys(self.settings_path) if k not in self.excluded]
         self.help = (
             f"Any other setting, KEY=VALUE (TOML value), repeatable: {', '.join(keys)} "
-            f"(as {name}'s fields)."
+            f"(as {name}'s fields; for an SI case, times in s, speeds in m/s and lengths in m)."
         )
         return super().get_help_record(ctx)

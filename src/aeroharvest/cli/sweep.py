@@ -136,6 +136,14 @@ def sweep_command(
         for key, text in texts.items()
     }
     settings = parse_settings(setting_pairs)
+    if resolved.scales is not None and settings:  # an SI case's settings: s, m/s and m
+        import importlib
+
+        from aeroharvest.units import settings_in_groups
+
+        module, name = SWEEP_SETTINGS[quantity].rsplit(".", 1)
+        kind = getattr(importlib.import_module(module), name)
+        settings = settings_in_groups(kind, settings, resolved.scales)
     estimated = {  # the estimate's speeds in the groups
         key: range_in_groups(text, sips[key].factor) if key in sips else text
         for key, text in texts.items()

@@ -175,7 +175,7 @@ def simulate(
         method=method, dt=dt, rtol=rtol, atol=atol, fma=fma or None
     )
     own = {"method": "--method", "dt": "--dt", "rtol": "--rtol", "atol": "--atol"}
-    integrator = apply_settings(integrator, setting_pairs, own | {"fma": "--fma"})
+    integrator = apply_settings(integrator, setting_pairs, own | {"fma": "--fma"}, scales)
     work = simulate_work(resolved, speed, t_end, integrator, save_every)
     check_work(work)
     check_out(out, "time-history", force)
@@ -378,7 +378,7 @@ def search(
         speed_tol=speed_tol,
         integrator=IntegratorSettings.from_options(method=method, dt=dt),
     )
-    settings = apply_settings(settings, setting_pairs, SEARCH_FLAGS)
+    settings = apply_settings(settings, setting_pairs, SEARCH_FLAGS, resolved.scales)
     runs = (max_speed - start_speed) / speed_step
     if runs > MAX_SEARCH_RUNS:
         raise ParameterError(
@@ -535,7 +535,7 @@ def march(
         integrator=IntegratorSettings.from_options(dt=dt),
     )
     own = {"settle_time": "--settle", "window": "--window", "dt": "--dt"}
-    settings = apply_settings(settings, setting_pairs, own)
+    settings = apply_settings(settings, setting_pairs, own, scales)
     estimated = speeds if scales is None else range_in_groups(speeds, 1.0 / scales.speed)
     check_work(march_work(resolved, estimated, settings))  # before the speeds exist
     values = parse_range(speeds, option="--speeds")

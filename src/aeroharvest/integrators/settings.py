@@ -7,8 +7,10 @@ everywhere, never silently ignored.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
-from typing import TypeVar
+from types import MappingProxyType
+from typing import ClassVar, TypeVar
 
 from aeroharvest.validation import (
     ParameterError,
@@ -88,6 +90,12 @@ class IntegratorSettings:
     >>> settings.replace(method="rk4", dt=0.01).to_dict()
     {'method': 'rk4', 'dt': 0.01}
     """
+
+    #: The kind of quantity (:data:`aeroharvest.model.scales.KINDS`) of each field with a unit:
+    #: for an SI case, ``--setting`` gives it in SI (:func:`aeroharvest.units.settings_in_groups`).
+    UNITS: ClassVar[Mapping[str, str]] = MappingProxyType(
+        {"dt": "time", "first_step": "time", "max_step": "time"}
+    )
 
     method: str = "rk4"
     dt: float | None = None

@@ -9,6 +9,7 @@ value against the key's range. Only keys that set one group in proportion can be
 from __future__ import annotations
 
 import dataclasses
+import math
 
 from aeroharvest.model.case import Case
 from aeroharvest.model.si import (
@@ -173,6 +174,9 @@ def si_parameter(case: Case, si_key: str) -> SIParameter:
     initial |= {"v": 1.0 / volt, "x1": 1.0, "x2": 1.0}
     table |= {f"initial.{k}": (f"initial.{k}", f) for k, f in initial.items()}
     table["aero.max_pitch"] = ("aero.max_pitch", 1.0)
+    table["forcing.frequency"] = ("forcing.frequency", 2.0 * math.pi / omega)  # Hz
+    table["forcing.plunge_force"] = ("forcing.plunge_force", 1.0 / (k_h * b))
+    table["forcing.base_acceleration"] = ("forcing.base_acceleration", 1.0 / (omega**2 * b))
     if si_key not in table:
         section, _, name = si_key.rpartition(".")
         why = (

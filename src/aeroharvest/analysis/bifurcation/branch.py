@@ -7,6 +7,8 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
+from types import MappingProxyType
+from typing import ClassVar
 
 import numpy as np
 
@@ -69,6 +71,9 @@ class ContinuationSettings:
     >>> branch.status
     'reached'
     """
+
+    #: No field has a unit (its steps are in the continuation's own scaled coordinates).
+    UNITS: ClassVar[Mapping[str, str]] = MappingProxyType({})
 
     segments: int = 4
     steps_per_segment: int = 60

@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
+from types import MappingProxyType
+from typing import ClassVar
 
 import numpy as np
 
@@ -73,6 +75,10 @@ class CycleSettings:
     >>> ah.limit_cycle("seed-quasi-steady", speed=2.1, settings=settings).status
     'limit-cycle'
     """
+
+    #: The kind of quantity (:data:`aeroharvest.model.scales.KINDS`) of each field with a unit:
+    #: for an SI case, ``--setting`` gives it in SI (:func:`aeroharvest.units.settings_in_groups`).
+    UNITS: ClassVar[Mapping[str, str]] = MappingProxyType({"chunk": "time", "max_time": "time"})
 
     integrator: IntegratorSettings = field(
         default_factory=lambda: IntegratorSettings(method="rkf45")

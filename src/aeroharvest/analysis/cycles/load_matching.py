@@ -26,8 +26,10 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
+from typing import ClassVar
 
 import numpy as np
 
@@ -80,6 +82,10 @@ class LoadSettings:
     >>> ah.LoadSettings(tolerance=1e-4).window
     500.0
     """
+
+    #: The kind of quantity (:data:`aeroharvest.model.scales.KINDS`) of each field with a unit:
+    #: for an SI case, ``--setting`` gives it in SI (:func:`aeroharvest.units.settings_in_groups`).
+    UNITS: ClassVar[Mapping[str, str]] = MappingProxyType({"t_end": "time", "window": "time"})
 
     tolerance: float = 1e-3
     t_end: float = 2000.0
@@ -229,6 +235,13 @@ class LoadMatch(Outcome):
 ESTABLISHED = "established"
 
 
+def _with_load(case: Case, lam: float) -> Case:
+    """``case`` with the load ``lam``."""
+    harvester = case.harvester
+    assert harvester is not None  # optimum_load refuses a case without one
+    return dataclasses.replace(case, harvester=dataclasses.replace(harvester, lam=lam))
+
+
 def _exact(case: Case, speed: float) -> Callable[[float], tuple[float, str]]:
     """``P_e(lambda)`` of the linear forced response, from the transfer function."""
     forcing = case.forcing
@@ -236,7 +249,7 @@ def _exact(case: Case, speed: float) -> Callable[[float], tuple[float, str]]:
     inputs = [(k, getattr(forcing, k)) for k in ("plunge_force", "base_acceleration")]
 
     def power(lam: float) -> tuple[float, str]:
-        loaded = dataclasses.replace(case, harvester=dataclasses.replace(case.harvester, lam=lam))
+        loaded = _with_load(case, lam)
         v = 0.0j
         for kind, amplitude in inputs:
             if amplitude != 0.0:
@@ -250,10 +263,9 @@ def _exact(case: Case, speed: float) -> Callable[[float], tuple[float, str]]:
 
 def _settled(case: Case, speed: float, settings: LoadSettings) -> Callable:
     """``P_e(lambda)`` of the forced response in time, over the final window of each run."""
-    assert case.harvester is not None
 
     def power(lam: float) -> tuple[float, str]:
-        loaded = dataclasses.replace(case, harvester=dataclasses.replace(case.harvester, lam=lam))
+        loaded = _with_load(case, lam)
         run = simulate(loaded, speed=speed, t_end=settings.t_end, integrator=settings.integrator)
         summary = window_summary(run, settings.window)
         if summary is None:
@@ -270,10 +282,9 @@ def _settled(case: Case, speed: float, settings: LoadSettings) -> Callable:
 
 def _cycle(case: Case, speed: float, settings: LoadSettings) -> Callable:
     """``P_e(lambda)`` of the limit cycle at ``speed`` (0 where the motion decays)."""
-    assert case.harvester is not None
 
     def power(lam: float) -> tuple[float, str]:
-        loaded = dataclasses.replace(case, harvester=dataclasses.replace(case.harvester, lam=lam))
+        loaded = _with_load(case, lam)
         cycle = limit_cycle(loaded, speed=speed, settings=settings.cycle)
         if cycle.status == CycleStatus.DECAYING:
             return 0.0, ESTABLISHED

@@ -4,7 +4,10 @@ shared by the state-space and the frequency-domain methods.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import ClassVar
 
 import numpy as np
 
@@ -57,6 +60,12 @@ class FlutterSettings:
     >>> round(ah.flutter("seed-quasi-steady", settings).speed, 5)
     2.01674
     """
+
+    #: The kind of quantity (:data:`aeroharvest.model.scales.KINDS`) of each field with a unit:
+    #: for an SI case, ``--setting`` gives it in SI (:func:`aeroharvest.units.settings_in_groups`).
+    UNITS: ClassVar[Mapping[str, str]] = MappingProxyType(
+        {"min_speed": "speed", "max_speed": "speed", "step": "speed"}
+    )
 
     min_speed: float = 1e-3
     max_speed: float = 200.0

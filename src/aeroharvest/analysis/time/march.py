@@ -16,8 +16,10 @@ without it an unstable equilibrium reached from rest would take unbounded time t
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
+from types import MappingProxyType
+from typing import ClassVar
 
 import numpy as np
 
@@ -65,6 +67,12 @@ class MarchSettings:
     >>> ah.MarchSettings(settle_time=500.0, window=100.0).window
     100.0
     """
+
+    #: The kind of quantity (:data:`aeroharvest.model.scales.KINDS`) of each field with a unit:
+    #: for an SI case, ``--setting`` gives it in SI (:func:`aeroharvest.units.settings_in_groups`).
+    UNITS: ClassVar[Mapping[str, str]] = MappingProxyType(
+        {"settle_time": "time", "window": "time", "start_amplitude": "length"}
+    )
 
     settle_time: float = 2000.0
     window: float = 200.0

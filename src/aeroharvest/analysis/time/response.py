@@ -9,7 +9,10 @@ window, and a run that has not settled by ``t_end`` is reported as it is.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
+from typing import ClassVar
 
 import numpy as np
 
@@ -53,6 +56,12 @@ class ResponseSettings:
     >>> ah.ResponseSettings(t_end=400.0, window=100.0).dt
     0.02
     """
+
+    #: The kind of quantity (:data:`aeroharvest.model.scales.KINDS`) of each field with a unit:
+    #: for an SI case, ``--setting`` gives it in SI (:func:`aeroharvest.units.settings_in_groups`).
+    UNITS: ClassVar[Mapping[str, str]] = MappingProxyType(
+        {"t_end": "time", "dt": "time", "window": "time"}
+    )
 
     t_end: float = 1000.0
     dt: float = 0.02

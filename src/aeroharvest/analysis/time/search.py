@@ -19,8 +19,10 @@ Hopf speed.
 
 from __future__ import annotations
 
-from collections.abc import Generator
+from collections.abc import Generator, Mapping
 from dataclasses import asdict, dataclass, field
+from types import MappingProxyType
+from typing import ClassVar
 
 import numpy as np
 
@@ -74,6 +76,18 @@ class SearchSettings:
     >>> settings.relative, settings.signal
     (True, 'h')
     """
+
+    #: The kind of quantity (:data:`aeroharvest.model.scales.KINDS`) of each field with a unit:
+    #: for an SI case, ``--setting`` gives it in SI (:func:`aeroharvest.units.settings_in_groups`).
+    UNITS: ClassVar[Mapping[str, str]] = MappingProxyType(
+        {
+            "t_end": "time",
+            "start_speed": "speed",
+            "speed_step": "speed",
+            "max_speed": "speed",
+            "speed_tol": "speed",
+        }
+    )
 
     tolerance: float = 1e-3
     relative: bool = True
