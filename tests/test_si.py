@@ -441,6 +441,12 @@ def test_every_command_that_takes_a_case_speaks_si():
         if any(getattr(p, "name", None) == "case" for p in command.params)
     }
     assert taking_a_case and taking_a_case <= SI_COMMANDS
+    answering_in_json = {
+        name
+        for name in taking_a_case
+        if any(getattr(p, "name", None) == "as_json" for p in main.commands[name].params)
+    }
+    assert answering_in_json <= set(EVERY_COMMAND)  # each is run against its twin below
 
 
 def test_show_gives_the_si_keys_the_groups_and_the_scales(rig):
@@ -903,3 +909,87 @@ def test_a_wrong_si_key_in_set_lists_the_keys_of_its_section():
     assert "the keys of [structure] are b, a, span, m_wing" in str(error.value)
     with pytest.raises(ah.ParameterError, match=r"the sections are \[structure\]"):
         with_overrides(case, ["wing.b=3"])
+
+
+#: Every command with a JSON answer, with its arguments for the SI rig and for its twin (speeds
+#: x 2 m/s, times x 0.05 s, frequencies x 20/(2 pi) Hz, loads / 160 ohm: the rig's scales).
+HZ = 20.0 / (2.0 * math.pi)
+EVERY_COMMAND = {
+    "flutter": ([], []),
+    "eigenvalues": (["--speeds", "2,6"], ["--speeds", "1,3"]),
+    "frf": (
+        ["--speed", "4", "--frequencies", f"{0.5 * HZ!r},{HZ!r}"],
+        ["--speed", "2", "--frequencies", "0.5,1"],
+    ),
+    "simulate": (
+        ["--speed", "4", "--t-end", "2", "--window", "0.5"],
+        ["--speed", "2", "--t-end", "40", "--window", "10"],
+    ),
+    "lco": (["--speed", "8.4"], ["--speed", "4.2"]),
+    "search": (
+        [
+            "--start",
+            "7",
+            "--step",
+            "0.2",
+            "--max-speed",
+            "9",
+            "--t-end",
+            "10",
+            "--speed-tol",
+            "2e-3",
+        ],
+        ["--start", "3.5", "--step", "0.1", "--max-speed", "4.5", "--t-end", "200"]
+        + ["--speed-tol", "1e-3"],
+    ),
+    "hopf": ([], []),
+    "branch": (["--to", "8.4", "--max-points", "6"], ["--to", "4.2", "--max-points", "6"]),
+    "march": (
+        ["--speeds", "7.6:8.4:3", "--settle", "15", "--window", "2.5"],
+        ["--speeds", "3.8:4.2:3", "--settle", "300", "--window", "50"],
+    ),
+    "boundary": (
+        ["--param", "harvester.R=5e5:2e6", "--points", "3"],
+        ["--param", "harvester.lam=8e7:3.2e8", "--points", "3"],
+    ),
+    "load": (
+        ["--speed", "8.4", "--loads", "6.25e4:6.25e7:4"],
+        ["--speed", "4.2", "--loads", "1e7:1e10:4"],
+    ),
+}
+
+
+def _numbers(document, path: str = "") -> dict[str, float]:
+    """Every number of a JSON document by its path, but the case, settings and messages."""
+    out: dict[str, float] = {}
+    items = document.items() if isinstance(document, dict) else enumerate(document)
+    for key, value in items:
+        if key in ("case", "settings", "message", "message_units", "warnings"):
+            continue
+        where = f"{path}/{key}"
+        if isinstance(value, dict | list):
+            out |= _numbers(value, where)
+        elif isinstance(value, int | float) and not isinstance(value, bool):
+            out[where] = float(value)
+    return out
+
+
+@pytest.mark.parametrize("command", sorted(EVERY_COMMAND))
+def test_every_command_s_answer_for_an_si_rig_is_its_twin_s(command, rig):
+    """The issue's test: a command run on an SI case with its arguments in SI carries, under
+    ``dimensionless``, the answer of its dimensionless twin run with the same arguments in the
+    groups (to 1e-12: the arguments pass through m/s and s)."""
+    path, twin = rig
+    si_args, twin_args = EVERY_COMMAND[command]
+    runner = CliRunner()
+    si = runner.invoke(main, [command, str(path), *si_args, "--json"])
+    plain = runner.invoke(main, [command, str(twin), *twin_args, "--json"])
+    assert si.exit_code == plain.exit_code, (si.output, plain.output)
+    si_document, twin_document = json.loads(si.stdout), json.loads(plain.stdout)
+    assert si_document["units"] == "SI" and "units" not in twin_document
+    expected, got = _numbers(twin_document), _numbers(si_document["dimensionless"])
+    assert set(got) == set(expected)
+    assert expected, "the command's answer has numbers to compare"
+    for where, value in expected.items():
+        assert got[where] == pytest.approx(value, rel=1e-12, abs=1e-300), where
+    assert si_document.get("status") == twin_document.get("status")
