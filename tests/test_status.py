@@ -44,6 +44,7 @@ EVERY_STATUS = {
     "returned-to-equilibrium": 3,
     "edge-of-range": 3,
     "unreachable": 3,
+    "inaccurate": 4,  # a point failed its own accuracy check (issue 17)
     # boundaries and marches
     "traced": 0,
     "incomplete": 3,

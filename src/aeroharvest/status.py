@@ -291,6 +291,13 @@ class BranchStatus(Status):
         "give an end value on the side where the cycles branch off, or start from a cycle found "
         "by lco",
     )
+    INACCURATE = (
+        "inaccurate",
+        NOT_ESTABLISHED,
+        "the next cycle failed its own accuracy check (its trivial Floquet multiplier left 1)",
+        "see the message: finer shooting (continuation.segments) where the integration is the "
+        "limit",
+    )
     NOT_CONVERGED = (
         "not-converged",
         NOT_ESTABLISHED,

@@ -294,9 +294,17 @@ def branch(
                 f"{p.max_multiplier:.6f} {p.label}"
             )
         for b in result.bifurcations:
-            click.echo(f"{b.type} at {b.point.value:.10g} (A_h = {b.point.amplitude.get('h'):.6g})")
+            click.echo(
+                f"{b.label} {b.type} at {b.point.value:.10g} "
+                f"(A_h = {b.point.amplitude.get('h'):.6g}){_guessed(b)}"
+            )
         click.echo(f"status: {status_text(result.status, result.message)}")
     exit_with_status(result.status)
+
+
+def _guessed(bifurcation) -> str:
+    """What a bifurcation's line adds where its location did not close to the tolerance."""
+    return "" if bifurcation.located else " (not located to the tolerance: the best point found)"
 
 
 def _branch_si_text(result, sip, case) -> None:
@@ -316,7 +324,8 @@ def _branch_si_text(result, sip, case) -> None:
     for b in result.bifurcations:
         amplitude = 1e3 * scales.b * b.point.amplitude.get("h", float("nan"))
         click.echo(
-            f"{b.type} at {sip.si(b.point.value):.10g} {sip.unit} (A_h = {amplitude:.6g} mm)"
+            f"{b.label} {b.type} at {sip.si(b.point.value):.10g} {sip.unit} "
+            f"(A_h = {amplitude:.6g} mm){_guessed(b)}"
         )
     click.echo(f"status: {status_text(result.status, result.message)}")
     click.echo(f"        ({message_scales(case)})")

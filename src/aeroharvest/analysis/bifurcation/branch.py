@@ -51,6 +51,9 @@ class ContinuationSettings:
         Adaptive steps per period, at least, when a point's amplitudes and powers are measured.
     displacement_bound : float, optional
         A cycle whose ``|h|`` or ``|alpha|`` passes this ends the branch (unbounded).
+    trivial_tolerance : float, optional
+        A cycle whose trivial Floquet multiplier is off 1 by more than this fails its own check:
+        the branch ends there (status ``"inaccurate"``), the cycle not kept.
     parameter_scale : float or None, optional
         The parameter's unit in the arclength (default: its value at the start, at least 1e-3
         for the speed and a thousandth of ``M`` for a case key, so that ``harvester.kappa``
@@ -87,6 +90,7 @@ class ContinuationSettings:
     locate_tolerance: float = 1e-10
     steps_per_cycle: int = 512
     displacement_bound: float = 1e3
+    trivial_tolerance: float = 1e-3
     parameter_scale: float | None = None
 
     def __post_init__(self) -> None:
@@ -113,6 +117,7 @@ class ContinuationSettings:
         check_range("continuation.start_offset", self.start_offset, above=0.0, below=0.5)
         check_range("continuation.locate_tolerance", self.locate_tolerance, above=0.0, below=1e-2)
         check_range("continuation.displacement_bound", self.displacement_bound, above=0.0)
+        check_range("continuation.trivial_tolerance", self.trivial_tolerance, above=0.0, below=1.0)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -148,6 +153,10 @@ class BranchPoint:
             "stable": bool(self.stable),
             "max_multiplier": self.max_multiplier,
             "multipliers": [[float(z.real), float(z.imag)] for z in self.multipliers],
+            "trivial_multiplier": [
+                float(self.multipliers[0].real),
+                float(self.multipliers[0].imag),
+            ],
             "energy_residual": self.energy_residual,
             "return_residual": self.return_residual,
             "label": self.label,
@@ -156,17 +165,23 @@ class BranchPoint:
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class Bifurcation:
-    """A bifurcation of cycles on the branch: ``type`` (``"fold"``, ``"period-doubling"`` or
-    ``"torus"``), located where its test function vanishes, with the cycle there."""
+    """A bifurcation of cycles on the branch: ``type`` (``"fold"``, ``"branch-point"``,
+    ``"period-doubling"`` or ``"torus"``), located where its test function vanishes, with the
+    cycle there; ``label`` as AUTO's (``LP1``, ``BP1``, ``PD1``, ``TR1``) and ``located``, whether
+    the location closed to the tolerance (else the point is the best found: a guess)."""
 
     type: str
     point: BranchPoint
+    label: str = ""
+    located: bool = True
 
     def to_dict(self, parameter: str, speed: float | None = None) -> dict:
-        """Plain-data form: ``type``, ``value`` (the parameter's), ``speed``, ``amplitude``,
-        ``period`` and the multipliers."""
+        """Plain-data form: ``type``, ``label``, ``located``, ``value`` (the parameter's),
+        ``speed``, ``amplitude``, ``period`` and the multipliers."""
         return {
             "type": self.type,
+            "label": self.label,
+            "located": self.located,
             "value": self.point.value,
             "parameter": parameter,
             "speed": self.point.value if parameter == "speed" else speed,

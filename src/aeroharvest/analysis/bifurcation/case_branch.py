@@ -112,14 +112,16 @@ def _target_status(
 ) -> tuple[BranchStatus, str]:
     """The branch's status, ``"unreachable"`` where ``stop`` lies on the side of the Hopf point
     without cycles and the branch ended without turning back to it (a fold can bring it back:
-    the branch is continued all the same)."""
+    the branch is continued all the same); a branch that ended on its own accuracy check keeps
+    that status (finer shooting may take it there)."""
     hopf_point = first.hopf
     if (
         first.direction is None
         or hopf_point is None
         or hopf_point.value is None
         or np.sign(stop - hopf_point.value) == first.direction
-        or status in (BranchStatus.REACHED, BranchStatus.REACHED_BIFURCATION)
+        or status
+        in (BranchStatus.REACHED, BranchStatus.REACHED_BIFURCATION, BranchStatus.INACCURATE)
     ):
         return status, message
     where = "above" if stop > hopf_point.value else "below"

@@ -6,7 +6,8 @@ adds the pseudo-arclength row ``tau . (X - X^ref) - ds = 0`` to its cycle and ph
 
 Along the branch (:class:`Continuation`, a state and its named steps): the predictor steps along
 the tangent, Newton corrects, the step size adapts to Newton's iterations; the bifurcations
-(:mod:`~aeroharvest.analysis.bifurcation.events`: folds, period doublings, tori) are detected by
+(:mod:`~aeroharvest.analysis.bifurcation.events`: folds, branch points, period doublings, tori,
+each labelled as AUTO labels it) are detected by
 the sign of their test functions between two points and located by the Illinois method, and so are
 the user's points (``at``, AUTO's user points). Each point carries the
 period, the half peak-to-peak amplitudes and the Eq. (4) powers measured as ``lco`` measures them
@@ -24,12 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from aeroharvest.analysis.bifurcation.branch import (
-    Bifurcation,
-    BranchPoint,
-    ContinuationSettings,
-)
-from aeroharvest.analysis.bifurcation.events import BIFURCATIONS, illinois, indicators
+from aeroharvest.analysis.bifurcation import events
+from aeroharvest.analysis.bifurcation.branch import Bifurcation, BranchPoint, ContinuationSettings
 from aeroharvest.analysis.cycles import shooting
 from aeroharvest.analysis.cycles.shooting import (
     ShootingProblem,
@@ -44,20 +41,15 @@ from aeroharvest.validation import ParameterError, check_choice, check_range
 
 def _tangent(jac: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
     """The unit null vector of the cycle and phase rows, oriented along ``previous``."""
-    if previous is None:
-        _, _, vt = np.linalg.svd(jac)
-        tau = vt[-1]
-    else:
+    tau = None
+    if previous is not None:
         tau = shooting.solve_or_none(
             np.vstack([jac, previous[None, :]]), np.concatenate([np.zeros(len(jac)), [1.0]])
         )
-        if tau is None:
-            _, _, vt = np.linalg.svd(jac)
-            tau = vt[-1]
+    if tau is None:  # the first point, or a singular bordered system: the SVD's null vector
+        tau = np.linalg.svd(jac)[2][-1]
     tau = tau / np.linalg.norm(tau)
-    if previous is not None and tau @ previous < 0:
-        tau = -tau
-    return tau
+    return -tau if previous is not None and tau @ previous < 0 else tau
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,6 +124,7 @@ class Continuation:
         self.on_stop = False  # the last step ended exactly on stop (at the range's edge)
         self.passed: set[float] = set()  # the user's values the branch passed
         self.located: set[float] = set()  # and those where it found the cycle
+        self.along: dict[int, float] = {}  # the arclength of the points found in this step
 
     # --- points --------------------------------------------------------------------------------
 
@@ -211,30 +204,40 @@ class Continuation:
 
     def locate(
         self, base: _Node, ds_end: float, test: Callable[[_Node], float], g0: float, g1: float
-    ) -> _Node | None:
-        """The point between ``base`` and the arclength ``ds_end`` where ``test`` vanishes."""
+    ) -> tuple[_Node | None, bool]:
+        """The point between ``base`` and the arclength ``ds_end`` where ``test`` vanishes, and
+        whether it was located to the tolerance."""
 
         def point_at(s: float) -> _Node | None:
             solution = self.correct(base, s)
             return None if solution is None else self.node_of(solution, base.tangent)
 
-        return illinois(point_at, test, ds_end, g0, g1, self.settings.locate_tolerance)
+        return events.illinois(point_at, test, ds_end, g0, g1, self.settings.locate_tolerance)
 
     def detect(self, base: _Node, new: _Node, ds: float) -> None:
-        """Every bifurcation whose test function changes sign between two points, located and
-        added to the branch."""
-        before, after = indicators(base), indicators(new)
-        for kind in BIFURCATIONS:
-            if before[kind] * after[kind] < 0:
+        """Every bifurcation whose test function changes sign between two points
+        (:func:`~aeroharvest.analysis.bifurcation.events.crossed`), located, labelled and added."""
+        before, after = events.indicators(base), events.indicators(new)
+        for kind in events.crossed(before, after):
 
-                def test(node: _Node, kind: str = kind) -> float:
-                    return indicators(node)[kind]
+            def test(node: _Node, kind: str = kind) -> float:
+                return events.indicators(node)[kind]
 
-                found = self.locate(base, ds, test, before[kind], after[kind])
-                if found is not None:
-                    point = self.point_of(found, kind)
-                    self.bifurcations.append(Bifurcation(type=kind, point=point))
-                    self.points.append(point)
+            found, located = self.locate(base, ds, test, before[kind], after[kind])
+            if found is not None:
+                point = self.record(base, found, kind)
+                label = f"{events.LABELS[kind]}{1 + sum(b.type == kind for b in self.bifurcations)}"
+                self.bifurcations.append(
+                    Bifurcation(type=kind, point=point, label=label, located=located)
+                )
+
+    def record(self, base: _Node, found: _Node, label: str) -> BranchPoint:
+        """A point found between ``base`` and the next node, kept with its place along the
+        tangent: the points of one step are put in arclength order (:meth:`user_points`)."""
+        point = self.point_of(found, label)
+        self.along[id(point)] = float(base.tangent @ (found.solution.x - base.solution.x))
+        self.points.append(point)
+        return point
 
     # --- points at given values ------------------------------------------------------------------
 
@@ -289,42 +292,31 @@ class Continuation:
                 return found
         return self.locate(
             base, ds_end, lambda x: x.value - target, base.value - target, end.value - target
-        )
+        )[0]
 
     def user_points(self, base: _Node, new: _Node, ds: float) -> _Node | None:
-        """The points at the values ``at`` passed between two points, nearest first; the last
-        located (with ``base``'s phase), or None."""
+        """The points at the values ``at`` passed between two points, then this step's points in
+        arclength order; the last located (with ``base``'s phase), or None."""
         crossing = [
             v for v in self.targets if (base.value - v) * (new.value - v) < 0 or new.value == v
         ]
-        left = None
+        left, start = None, len(self.points) - len(self.along)
         for v in sorted(crossing, key=lambda v: abs(v - base.value)):
             self.passed.add(v)
             found = self.crossing_point(base, new, ds, v, left)
             if found is not None:
                 self.located.add(v)
-                self.points.append(self.point_of(found, "user"))
+                self.record(base, found, "user")
                 left = found
+        self.points[start:] = sorted(self.points[start:], key=lambda p: self.along.pop(id(p)))
         return left
 
     def missing_targets(self) -> str:
         """The user's values without a point, in words ("" where every one has its points)."""
-        low = min((p.value for p in self.points), default=float("nan"))
-        high = max((p.value for p in self.points), default=float("nan"))
-        unreached = [v for v in self.targets if v not in self.passed]
-        unlocated = [v for v in self.targets if v in self.passed and v not in self.located]
-        words = []
-        if unreached:
-            words.append(
-                f"at = {', '.join(f'{v:g}' for v in unreached)} not reached: the branch spans "
-                f"{self.parameter} = {low:.8g} to {high:.8g}"
-            )
-        if unlocated:
-            words.append(
-                f"at = {', '.join(f'{v:g}' for v in unlocated)} passed but not located (Newton "
-                "did not converge there)"
-            )
-        return "; ".join(words)
+        values = [p.value for p in self.points]
+        return events.missing_targets(
+            self.targets, self.passed, self.located, values, self.parameter
+        )
 
     # --- the march -----------------------------------------------------------------------------
 
@@ -464,7 +456,10 @@ class Continuation:
 
     def accept(self, new: _Node, solution: Solution) -> bool:
         """``new`` as the next point of the branch; False if it ends the branch (past the
-        displacement bound, past static divergence)."""
+        displacement bound, past static divergence, or its own accuracy check failed: not kept)."""
+        why = events.inaccurate(new.multipliers, new.value, self.settings, self.parameter)
+        if why:
+            return self.end(BranchStatus.INACCURATE, why)
         point = self.point_of(new)
         self.points.append(point)
         self.node = new
@@ -514,7 +509,7 @@ def _checked_start(family, settings: ContinuationSettings, states, max_points, a
     # one point per value: repeated values merged
     targets = list(dict.fromkeys(check_range("at", v) for v in at))
     if until is not None:
-        check_choice("until", until, BIFURCATIONS)
+        check_choice("until", until, events.BIFURCATIONS)
     states = np.asarray(states, dtype=float)
     if states.shape != (settings.segments, len(family.labels)):
         raise ParameterError(

@@ -1,12 +1,18 @@
 """The events of a branch of cycles: the bifurcations' test functions and their location.
 
 A **fold** of cycles (saddle-node) is where the parameter's component of the tangent changes sign,
-a **period doubling** where a real Floquet multiplier crosses -1 (``prod (mu + 1)`` of the
-non-trivial multipliers changes sign), a **torus** (Neimark-Sacker) point where a complex pair
-crosses the unit circle (the largest modulus of a complex pair minus 1). Between two points of the
-branch whose test values differ in sign, the event is located by the Illinois variant of regula
-falsi in the arclength from the first of them; so are the user's points (``at``: the test is the
-parameter minus the value asked for).
+a **branch point** where a real non-trivial Floquet multiplier crosses +1 while the parameter does
+not turn (``prod (mu - 1)`` of the non-trivial multipliers changes sign, and the fold's test does
+not: at a fold one multiplier passes +1 too; in a field with ``f(-y) = -f(y)`` this is the
+pitchfork where a symmetric cycle sheds a pair of mirror-image asymmetric ones), a **period
+doubling** where a real multiplier crosses -1 (``prod (mu + 1)`` changes sign), a **torus**
+(Neimark-Sacker) point where a complex pair crosses the unit circle (the largest modulus of a
+complex pair minus 1). Between two points of the branch whose test values differ in sign
+(:func:`crossed`), the event is located by the Illinois variant of regula falsi in the arclength
+from the first of them, and says whether it was located to the tolerance; so are the user's
+points (``at``: the test is the parameter minus the value asked for). Each bifurcation gets a
+label as AUTO gives them (:data:`LABELS`: ``LP1``, ``BP1``, ``PD1``, ``TR1``, numbered by type
+along the branch).
 """
 
 from __future__ import annotations
@@ -17,7 +23,10 @@ from typing import Protocol, TypeVar
 import numpy as np
 
 #: The bifurcations of cycles detected along a branch, by name.
-BIFURCATIONS = ("fold", "period-doubling", "torus")
+BIFURCATIONS = ("fold", "branch-point", "period-doubling", "torus")
+#: The label of each bifurcation (AUTO's: limit point, branch point, period doubling, torus),
+#: numbered along the branch (``LP1``, ``LP2``, ...).
+LABELS = {"fold": "LP", "branch-point": "BP", "period-doubling": "PD", "torus": "TR"}
 
 
 class Located(Protocol):
@@ -52,9 +61,32 @@ def indicators(node: Located) -> dict[str, float]:
     torus = float(np.max(np.abs(complex_pairs)) - 1.0) if complex_pairs.size else -1.0
     return {
         "fold": float(node.tangent[-1]),
+        "branch-point": float(np.real(np.prod(others - 1.0))) if others.size else 1.0,
         "period-doubling": float(np.real(np.prod(others + 1.0))) if others.size else 1.0,
         "torus": torus,
     }
+
+
+def crossed(before: dict[str, float], after: dict[str, float]) -> tuple[str, ...]:
+    """The bifurcations whose test function changes sign between two points.
+
+    A multiplier through +1 is a branch point only where the parameter does not turn between the
+    two points: at a fold one passes +1 too, and it is the fold's.
+
+    Parameters
+    ----------
+    before, after : dict of str to float
+        :func:`indicators` at the two points.
+
+    Returns
+    -------
+    tuple of str
+        Names of :data:`BIFURCATIONS`, in its order.
+    """
+    kinds = [kind for kind in BIFURCATIONS if before[kind] * after[kind] < 0]
+    if "fold" in kinds and "branch-point" in kinds:
+        kinds.remove("branch-point")
+    return tuple(kinds)
 
 
 def illinois(
@@ -64,7 +96,7 @@ def illinois(
     g0: float,
     g1: float,
     tolerance: float,
-) -> Point | None:
+) -> tuple[Point | None, bool]:
     """The point where ``test`` vanishes between arclength 0 (test ``g0``) and ``ds_end`` (``g1``).
 
     Illinois regula falsi on ``s``: each iterate is the point corrected at arclength ``s``
@@ -87,15 +119,17 @@ def illinois(
 
     Returns
     -------
-    object or None
+    point : object or None
         The last point corrected (None if not one converged).
+    located : bool
+        Whether the bracket closed to the tolerance (or the test is exactly 0 there).
     """
     lo, hi, f_lo, f_hi = 0.0, ds_end, g0, g1
     side = 0
     best = None
     for _ in range(60):
         if abs(hi - lo) <= tolerance * max(abs(ds_end), 1e-300):
-            break
+            return best, best is not None
         s = (lo * f_hi - hi * f_lo) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo + hi)
         if not lo < s < hi:
             s = 0.5 * (lo + hi)
@@ -108,7 +142,7 @@ def illinois(
         value = test(point)
         best = point
         if value == 0.0:
-            break
+            return best, True
         if (value > 0) == (f_hi > 0):
             hi, f_hi = s, value
             if side == 1:
@@ -119,4 +153,91 @@ def illinois(
             if side == -1:
                 f_hi *= 0.5
             side = -1
-    return best
+    return best, False
+
+
+def inaccurate(multipliers: np.ndarray, value: float, settings, parameter: str) -> str:
+    """Why a point fails its own accuracy check, or ``""``: the trivial Floquet multiplier of a
+    cycle is exactly 1 (the flow along the orbit), so a computed one off 1 by more than
+    ``settings.trivial_tolerance`` says the shooting no longer resolves the cycle; such a point
+    is not kept.
+
+    Two causes are told apart in the message: the integration over the segments (more segments
+    or steps help), and a monodromy so ill-conditioned that its eigenvalues carry errors of about
+    ``1e-16`` times its largest multiplier (a long period near a homoclinic loop: more segments
+    do not help, a periodic Schur decomposition of the segments' Jacobians would).
+
+    Parameters
+    ----------
+    multipliers : numpy.ndarray
+        The point's Floquet multipliers, the trivial one first.
+    value : float
+        The parameter's value there.
+    settings : ContinuationSettings
+        The tolerance, and the segments and steps used.
+    parameter : str
+        The parameter's name, for the message.
+
+    Returns
+    -------
+    str
+        The reason, or ``""`` for a point that passes.
+    """
+    trivial = complex(multipliers[0])
+    off = abs(trivial - 1.0)
+    if off <= settings.trivial_tolerance:
+        return ""
+    largest = float(np.max(np.abs(multipliers)))
+    if largest * 1e-16 * 10 > settings.trivial_tolerance:
+        cause = (
+            f"its largest multiplier is {largest:.2g}, so the monodromy's eigenvalues are only "
+            f"good to about {largest * 1e-16:.1g}: more segments will not help"
+        )
+    else:
+        cause = (
+            f"the shooting ({settings.segments} segments of {settings.steps_per_segment} steps) "
+            "no longer resolves the cycle: raise continuation.segments or steps_per_segment"
+        )
+    return (
+        f"the trivial Floquet multiplier is {trivial.real:.6g}{trivial.imag:+.2g}j at "
+        f"{parameter} = {value:.8g}, off 1 by {off:.2g} > continuation.trivial_tolerance = "
+        f"{settings.trivial_tolerance:g}, and the point is not kept; {cause}"
+    )
+
+
+def missing_targets(
+    targets: list[float], passed: set[float], located: set[float], values: list[float], name: str
+) -> str:
+    """The user's values without a point on the branch, in words (``""`` where each has one).
+
+    Parameters
+    ----------
+    targets : list of float
+        The values asked for (``at``).
+    passed, located : set of float
+        Those the branch passed, and those where it found the cycle.
+    values : list of float
+        The parameter at every point of the branch.
+    name : str
+        The parameter's name.
+
+    Returns
+    -------
+    str
+        What is missing, or ``""``.
+    """
+    low, high = min(values, default=float("nan")), max(values, default=float("nan"))
+    unreached = [v for v in targets if v not in passed]
+    unlocated = [v for v in targets if v in passed and v not in located]
+    words = []
+    if unreached:
+        words.append(
+            f"at = {', '.join(f'{v:g}' for v in unreached)} not reached: the branch spans "
+            f"{name} = {low:.8g} to {high:.8g}"
+        )
+    if unlocated:
+        words.append(
+            f"at = {', '.join(f'{v:g}' for v in unlocated)} passed but not located (Newton "
+            "did not converge there)"
+        )
+    return "; ".join(words)

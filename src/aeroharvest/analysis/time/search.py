@@ -7,8 +7,7 @@ then bisect the bracket. ``E`` is absolute or relative to the last peak.
 What it finds. ``delta h^3`` leaves the linearisation, and so the Hopf (linear flutter) point, where
 it is. The criterion fires where, after a finite time and from a finite amplitude, the peaks have
 stopped changing by more than ``E``: it depends on ``E``, ``t_end``, the signal and the initial
-amplitude, and so does the paper's "nonlinear flutter speed". The result carries the Hopf speed and
-the difference.
+amplitude, and so does the paper's "nonlinear flutter speed" (carried with the Hopf speed).
 
 One safeguard the paper does not state: for a linear section ``f <= 0`` holds only in a window
 around the Hopf speed (decaying peaks below, growing above) that a coarse step can jump over; when
@@ -80,13 +79,8 @@ class SearchSettings:
     #: The kind of quantity (:data:`aeroharvest.model.scales.KINDS`) of each field with a unit:
     #: for an SI case, ``--setting`` gives it in SI (:func:`aeroharvest.units.settings_in_groups`).
     UNITS: ClassVar[Mapping[str, str]] = MappingProxyType(
-        {
-            "t_end": "time",
-            "start_speed": "speed",
-            "speed_step": "speed",
-            "max_speed": "speed",
-            "speed_tol": "speed",
-        }
+        {"t_end": "time"}
+        | dict.fromkeys(("start_speed", "speed_step", "max_speed", "speed_tol"), "speed")
     )
 
     tolerance: float = 1e-3
@@ -100,16 +94,11 @@ class SearchSettings:
     integrator: IntegratorSettings = field(default_factory=IntegratorSettings)
 
     def __post_init__(self) -> None:
-        check_range("search.tolerance", self.tolerance, above=0.0)
         check_range("search.t_end", self.t_end, above=0.0, at_most=MAX_TIME)
-        check_range("search.start_speed", self.start_speed, above=0.0)
-        check_range("search.speed_step", self.speed_step, above=0.0)
-        check_range(
-            "search.max_speed",
-            self.max_speed,
-            above=self.start_speed,
-            meaning="above search.start_speed",
-        )
+        for name in ("tolerance", "start_speed", "speed_step"):
+            check_range(f"search.{name}", getattr(self, name), above=0.0)
+        after = "above search.start_speed"
+        check_range("search.max_speed", self.max_speed, above=self.start_speed, meaning=after)
         check_range("search.speed_tol", self.speed_tol, above=0.0)
         if not isinstance(self.relative, bool):
             raise ParameterError(f"search.relative = {self.relative!r} must be true or false")
@@ -140,9 +129,8 @@ class Evaluation:
         grew past it: softening, divergence, or an escape from the basin of the equilibrium)
         counts as growing, ``D = +inf``, in the bisection on the sign of ``D``; any other
         failure (fewer than two peaks, a numerical failure) leaves the sign unknown, ``D = nan``."""
-        return cls(
-            speed, np.inf, np.inf if status == RunStatus.OUT_OF_BOUNDS else np.nan, np.nan, status
-        )
+        growing = np.inf if status == RunStatus.OUT_OF_BOUNDS else np.nan
+        return cls(speed, np.inf, growing, np.nan, status)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -265,6 +253,15 @@ class NonlinearFlutter(Outcome):
         return self.to_xarray().to_pandas()
 
 
+def _check_searchable(case: Case, settings: SearchSettings) -> None:
+    check_unforced(case, "the search for the nonlinear flutter speed")
+    if settings.signal not in case.state_labels:
+        states = ", ".join(case.state_labels)
+        raise ParameterError(
+            f"search.signal = {settings.signal!r} is not a state: choose one of {states}"
+        )
+
+
 def peak_objective(case: Case, speed: float, settings: SearchSettings) -> Evaluation:
     """Eq. (5) at one speed: simulate, take the last two peaks of the signal."""
     run = simulate(case, speed=speed, t_end=settings.t_end, integrator=settings.integrator)
@@ -320,13 +317,8 @@ def nonlinear_flutter_search(
     ('found', 2.04, True)
     """
     case = check_case(case)
-    check_unforced(case, "the search for the nonlinear flutter speed")
     settings = settings or SearchSettings()
-    if settings.signal not in case.state_labels:
-        raise ParameterError(
-            f"search.signal = {settings.signal!r} is not a state: choose one of "
-            f"{', '.join(case.state_labels)}"
-        )
+    _check_searchable(case, settings)
     hopf = linear_flutter(case).speed
     evaluations: list[Evaluation] = []
     steps = search_steps(settings)
@@ -585,12 +577,7 @@ def nonlinear_flutter_search_batch(
     settings = settings or SearchSettings()
     cases = list(cases)
     for case in cases:
-        check_unforced(case, "the search for the nonlinear flutter speed")
-        if settings.signal not in case.state_labels:
-            raise ParameterError(
-                f"search.signal = {settings.signal!r} is not a state: choose "
-                f"one of {', '.join(case.state_labels)}"
-            )
+        _check_searchable(case, settings)
     hopf = [r.speed for r in linear_flutter_batch(cases)]
     searches = [search_steps(settings) for _ in cases]
     pending = {i: next(s) for i, s in enumerate(searches)}

@@ -3,7 +3,10 @@ its final window (a forced response's settled state, or a free cycle's).
 
 The means are Gauss quadratures (four points a step) on the integrating method's own interpolant,
 so a window's means carry the method's accuracy, not the sampling's; with a forcing, the window is
-a whole number of its periods (the mean of a harmonic over part of a period is not its mean).
+a whole number of its periods (the mean of a harmonic over part of a period is not its mean). For
+the methods without a continuous extension of their own (RK4, RKF45) the interpolant is the cubic
+Hermite one, its slopes ``f(y)`` at the window's samples evaluated by NumPy: a run's summary
+compiles no kernel beyond the run's own.
 """
 
 from __future__ import annotations
@@ -12,9 +15,17 @@ import math
 
 import numpy as np
 
-from aeroharvest.analysis.time.peaks import gauss_points, peaks_of, troughs_of
-from aeroharvest.analysis.time.power import forcing_power, quadrature_powers
+from aeroharvest.analysis.time.peaks import (
+    gauss_points,
+    hermite_quadrature_points,
+    peaks,
+    peaks_of,
+    troughs,
+    troughs_of,
+)
+from aeroharvest.analysis.time.power import exact_window, forcing_power, quadrature_powers
 from aeroharvest.analysis.time.simulate import TimeHistory
+from aeroharvest.model import AeroelasticSystem
 from aeroharvest.status import RunStatus
 from aeroharvest.validation import check_range
 
@@ -63,15 +74,15 @@ def window_summary(run: TimeHistory, duration: float) -> dict | None:
     if forcing is not None and duration >= forcing.period:
         duration = forcing.period * math.floor(duration / forcing.period * (1 + 1e-12))
     start = stop - duration
-    whole = _means(run, start, stop)
-    halves = [_means(run, start, start + duration / 2), _means(run, start + duration / 2, stop)]
+    window = _Window(run, start)
+    whole = window.means(start, stop)
+    halves = [window.means(start, start + duration / 2), window.means(start + duration / 2, stop)]
     largest = max(abs(v) for v in whole.values())
     change = max(abs(halves[0][k] - halves[1][k]) for k in whole) / largest if largest else 0.0
     inside = run.t >= start
     extrema = {}
     for i, label in enumerate(run.labels[: len(run.case.state_labels)]):  # the section's states
-        highs = peaks_of(run, i, after=start).values
-        lows = troughs_of(run, i, after=start).values
+        highs, lows = window.extrema(i)
         extrema[label] = {
             "min": float(min(run.y[inside, i].min(), lows.min(initial=np.inf))),
             "max": float(max(run.y[inside, i].max(), highs.max(initial=-np.inf))),
@@ -84,13 +95,39 @@ def window_summary(run: TimeHistory, duration: float) -> dict | None:
     }
 
 
-def _means(run: TimeHistory, first: float, last: float) -> dict[str, float]:
-    """The mean powers over ``[first, last]``: Gauss points of every step, on the run's own
-    interpolant."""
-    inside = run.t[(run.t > first) & (run.t < last)]
-    weights, times = gauss_points(np.concatenate([[first], inside, [last]]))
-    states = run.interpolate(times)
-    out = quadrature_powers(run.case, weights, states)
-    if run.case.forcing is not None:
-        out["P_forcing"] = forcing_power(run.case, run.speed, weights, states)
-    return out
+class _Window:
+    """The end of a run from ``start`` on, on the run's interpolant (module docstring)."""
+
+    def __init__(self, run: TimeHistory, start: float) -> None:
+        self.run, self.start = run, start
+        self.dense = run.trajectory.interpolant == "dense"
+        if not self.dense:  # the samples from the one before start, with NumPy slopes
+            first = max(int(np.searchsorted(run.t, start, side="right")) - 1, 0)
+            self.t, self.y = run.t[first:], run.y[first:]
+            field = AeroelasticSystem(run.case).driven_field(run.speed)
+            self.dy = field(self.y)
+
+    def means(self, first: float, last: float) -> dict[str, float]:
+        """The mean powers over ``[first, last]``: Gauss points of every step."""
+        run = self.run
+        if self.dense:
+            inside = run.t[(run.t > first) & (run.t < last)]
+            weights, times = gauss_points(np.concatenate([[first], inside, [last]]))
+            states = run.interpolate(times)
+        else:
+            t, y, dy = exact_window(run.case, run.speed, self.t, self.y, self.dy, first, last)
+            weights, states = hermite_quadrature_points(t, y, dy)
+        out = quadrature_powers(run.case, weights, states)
+        if run.case.forcing is not None:
+            out["P_forcing"] = forcing_power(run.case, run.speed, weights, states)
+        return out
+
+    def extrema(self, index: int) -> tuple[np.ndarray, np.ndarray]:
+        """The values of the local maxima and minima of one state from ``start`` on."""
+        if self.dense:
+            run = self.run
+            highs = peaks_of(run, index, after=self.start).values
+            return highs, troughs_of(run, index, after=self.start).values
+        x, dx = self.y[:, index], self.dy[:, index]
+        high, low = peaks(self.t, x, dx), troughs(self.t, x, dx)
+        return high.values[high.times >= self.start], low.values[low.times >= self.start]
