@@ -110,3 +110,58 @@ def test_a_branch_whose_cycles_outgrow_the_shooting_ends_honestly():
     assert [b.type for b in branch.bifurcations] == ["fold", "branch-point"]
     trivial = branch.to_dict()["points"][-1]["trivial_multiplier"]
     assert trivial == [branch.points[-1].multipliers[0].real, branch.points[-1].multipliers[0].imag]
+
+
+def _offset(point) -> tuple[float, float]:
+    low, high = point.extrema["h"]
+    return (high + low) / 2, (high - low) / 2
+
+
+def test_a_switch_at_the_branch_point_follows_the_asymmetric_cycles(softening):
+    """From BP1 onto the crossing branch, both ways: mirror-image cycles (offsets opposite, the
+    same amplitude and period), stable from the branch point to a period doubling; at 1.645 the
+    cycle is the one the independent time integration settles on (its offset and amplitude)."""
+    case, branch = softening
+    symmetric = next(b for b in branch.bifurcations if b.label == "BP1").point
+    assert abs(_offset(symmetric)[0]) < 1e-8 * _offset(symmetric)[1]
+    sides = [ah.switch_branch(branch, "BP1", stop=1.66, side=s, at=[1.645]) for s in (1, -1)]
+    cycles = [next(p for p in other.points if p.label == "user") for other in sides]
+    (offset_a, amplitude_a), (offset_b, amplitude_b) = (_offset(c) for c in cycles)
+    assert offset_a == pytest.approx(-offset_b, rel=1e-8)
+    assert amplitude_a == pytest.approx(amplitude_b, rel=1e-10)
+    assert cycles[0].period == pytest.approx(cycles[1].period, rel=1e-10)
+    for other in sides:
+        assert other.points[0].value > 1.6378 and all(p.stable for p in other.points[:4])
+        doubling = [b for b in other.bifurcations if b.type == "period-doubling"]
+        assert [b.label for b in doubling] == ["PD1"] and 1.645 < doubling[0].point.value < 1.66
+    users = {round(p.value, 6): p for p in branch.points if p.label == "user"}
+    start = users[1.645].states[0].copy()
+    start[0] += 1e-3
+    run = ah.simulate(case, speed=1.645, t_end=4000.0, initial_state=start, method="dop853")
+    settled = ah.window_summary(run, 1000.0)["extrema"]["h"]
+    offset, amplitude = (settled["max"] + settled["min"]) / 2, (settled["max"] - settled["min"]) / 2
+    assert amplitude == pytest.approx(amplitude_a, rel=1e-6)
+    assert abs(offset) == pytest.approx(abs(offset_a), rel=1e-5)
+
+
+def test_a_switch_names_what_it_cannot_start_from(softening):
+    _, branch = softening
+    with pytest.raises(ah.ParameterError, match="its branch points are BP1"):
+        ah.switch_branch(branch, "LP1", stop=1.7)
+    with pytest.raises(ah.ParameterError, match="side = 2"):
+        ah.switch_branch(branch, "BP1", stop=1.7, side=2)
+
+
+def test_the_branch_command_switches_at_a_branch_point():
+    runner = CliRunner()
+    base = ["branch", "seed-quasi-steady", "--set", "structure.delta=-10", "--to", "1.3"]
+    base += ["--max-points", "16"]
+    result = runner.invoke(main, [*base, "--switch", "BP1", "--switch-to", "1.66", "--json"])
+    assert result.exit_code == 0, result.output
+    document = json.loads(result.stdout)
+    assert document["message"].startswith("from BP1 at 1.6378")
+    assert [b["label"] for b in document["bifurcations"]] == ["PD1"]
+    low, high = document["points"][0]["extrema"]["h"]
+    assert abs(high + low) > 1e-3  # an asymmetric cycle
+    alone = runner.invoke(main, [*base, "--switch", "BP1"])
+    assert alone.exit_code == 2 and "--switch-to" in alone.output

@@ -36,6 +36,7 @@ __all__ = [
     "MarchSettings",
     "StiffnessNonlinearity",
     "continue_cycles",
+    "switch_branch",
     "hopf",
     "hopf_boundary",
     "march",

@@ -124,6 +124,7 @@ nonlinear_flutter_search = _resolving(_search.nonlinear_flutter_search)
 march = _resolving(_march.march)
 hopf = _resolving(_hopf.hopf)
 continue_cycles = _resolving(_case_branch.continue_cycles)
+switch_branch = _case_branch.switch_branch
 hopf_boundary = _resolving(_boundary.hopf_boundary)
 
 

@@ -191,6 +191,28 @@ def hopf(
     help="Where to look for the Hopf point the branch starts from (of the speed or the key).",
 )
 @click.option(
+    "--switch",
+    "switch",
+    default=None,
+    metavar="LABEL",
+    help="Then switch at this branch point of the branch (BP1) onto the branch crossing it, and "
+    "report that one.",
+)
+@click.option(
+    "--switch-to",
+    "switch_to",
+    type=float,
+    default=None,
+    help="Where the switched branch ends (the parameter's value; required with --switch).",
+)
+@click.option(
+    "--side",
+    type=click.Choice(["1", "-1"]),
+    default="1",
+    show_default=True,
+    help="Which way along the switched branch (the two mirror-image cycles of a symmetric case).",
+)
+@click.option(
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
     default=None,
@@ -212,18 +234,22 @@ def branch(
     max_points,
     from_lco,
     hopf_range,
+    switch,
+    switch_to,
+    side,
     out,
     force,
     as_json,
     setting_pairs=(),
 ) -> None:
-    """Continue a branch of limit cycles: amplitudes, powers, stability, folds, tori.
+    """Continue a branch of limit cycles: amplitudes, powers, stability, folds, branch points,
+    period doublings, tori (--switch: then the branch crossing it at a branch point).
 
     Ctrl-C (or SIGTERM) stops it at its next point: the branch found until then is printed and
     written, with the status "interrupted" (exit code 130, 143).
     """
     from aeroharvest.analysis.bifurcation.branch import ContinuationSettings
-    from aeroharvest.analysis.bifurcation.case_branch import continue_cycles
+    from aeroharvest.analysis.bifurcation.case_branch import continue_cycles, switch_branch
     from aeroharvest.analysis.cycles.common import LimitCycle
     from aeroharvest.analysis.cycles.limit_cycle import limit_cycle
     from aeroharvest.display import progress_bar
@@ -234,12 +260,14 @@ def branch(
     check_out(out, "branch", force)
     at_values = comma_values(at, "--at")
     bounds = None if hopf_range is None else low_high(hopf_range, "--hopf-range")
+    if (switch is None) != (switch_to is None):
+        raise ParameterError("--switch and --switch-to go together: give both, or neither")
     given = {"stop": stop, "at": at_values, "range": bounds, "speed": speed, "from_lco": from_lco}
-    sip, given = si_continuation(resolved, parameter, given)
+    sip, given = si_continuation(resolved, parameter, given | {"switch_to": switch_to})
     if sip is not None:
         parameter = sip.key
         stop, at_values, bounds = given["stop"], given["at"], given["range"]
-        speed, from_lco = given["speed"], given["from_lco"]
+        speed, from_lco, switch_to = given["speed"], given["from_lco"], given["switch_to"]
     if speed is not None:
         check_speed("--speed", speed)
     if from_lco is not None:
@@ -276,6 +304,16 @@ def branch(
             settings=settings,
             progress=progress,
         )
+        if switch is not None and result.status != "interrupted":  # (stopped: said as it is)
+            result = switch_branch(
+                result,
+                switch,
+                stop=switch_to,
+                side=int(side),
+                at=at_values,
+                max_points=max_points,
+                progress=progress,
+            )
     if out is not None:
         with whole():
             write_dataset(dataset_out(result.to_xarray(), resolved, sip), out)

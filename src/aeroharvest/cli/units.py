@@ -105,6 +105,7 @@ def branch_kinds(sip, scales) -> dict:
     """How a branch's fields convert for an SI case varying ``sip``."""
     value = (1.0 / sip.factor, sip.unit)
     point = {"value": value, "speed": "speed", "period": "time", "amplitude": STATE_KINDS}
+    point["extrema"] = {label: [kind] for label, kind in STATE_KINDS.items()}  # [min, max]
     return {
         "speed": "speed",
         "linear_flutter_speed": "speed",

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from types import MappingProxyType
 from typing import ClassVar
 
@@ -126,7 +126,9 @@ class BranchPoint:
     (``(segments, n)``, the first the cycle's start), Floquet ``multipliers`` (the trivial one
     first), ``stable``, ``max_multiplier`` (largest non-trivial modulus), the measures of
     ``lco`` (``amplitude``, ``power``, ``energy_residual``, ``return_residual``) and ``label``
-    (``""``, ``"user"``, ``"end"`` or a bifurcation's type)."""
+    (``""``, ``"user"``, ``"end"`` or a bifurcation's type), and the ``extrema`` ``(min, max)`` of
+    every state over the cycle (a symmetric cycle's are opposite; an asymmetric one's offset is
+    their mean)."""
 
     value: float
     period: float
@@ -139,6 +141,7 @@ class BranchPoint:
     energy_residual: float | None
     return_residual: float
     label: str = ""
+    extrema: Mapping[str, tuple[float, float]] = field(default_factory=dict)
 
     def to_dict(self, parameter: str, speed: float | None = None) -> dict:
         """Plain-data form: ``value`` is the parameter's, ``speed`` the speed of the cycle (the
@@ -160,6 +163,7 @@ class BranchPoint:
             "energy_residual": self.energy_residual,
             "return_residual": self.return_residual,
             "label": self.label,
+            "extrema": {k: list(v) for k, v in self.extrema.items()},
         }
 
 
@@ -221,10 +225,13 @@ class CycleBranch(Outcome):
     warnings : tuple of str, optional
         Where the branch leaves the model's validity (points whose pitch amplitude is beyond
         ``aero.max_pitch``).
+    key : str, optional
+        The parameter's key (``"speed"`` or the case key), as :func:`switch_branch` needs it.
 
     See Also
     --------
     continue_cycles : Makes one.
+    switch_branch : Another branch from a branch point of this one.
 
     Examples
     --------
@@ -247,6 +254,7 @@ class CycleBranch(Outcome):
     settings: ContinuationSettings
     linear_flutter_speed: float | None = None
     warnings: tuple[str, ...] = ()
+    key: str = "speed"
 
     __repr__ = display.text_repr
     _repr_html_ = display.html_repr

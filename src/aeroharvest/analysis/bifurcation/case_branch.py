@@ -276,4 +276,120 @@ def continue_cycles(
         settings=settings,
         linear_flutter_speed=None if linear is None else linear.speed,
         warnings=warnings,
+        key=parameter,
+    )
+
+
+def switch_branch(
+    branch: CycleBranch,
+    label: str,
+    *,
+    stop: float,
+    side: float = 1.0,
+    at: Sequence[float] = (),
+    max_points: int = 200,
+    until: str | None = None,
+    progress: Callable[[BranchPoint], None] | None = None,
+) -> CycleBranch:
+    """The branch of cycles that crosses ``branch`` at its branch point ``label``, up to ``stop``.
+
+    Parameters
+    ----------
+    branch : CycleBranch
+        A branch with a branch point (:func:`continue_cycles`).
+    label : str
+        The branch point's label (``"BP1"``).
+    stop : float
+        The new branch ends where its parameter reaches this (or as :func:`continue_cycles`'s).
+    side : float, optional
+        ``+1`` or ``-1``: which way from the branch point along the crossing branch (in a field
+        with ``f(-y) = -f(y)`` the two mirror-image asymmetric cycles).
+    at : sequence of float, optional
+        Parameter values where points are located exactly.
+    max_points : int, optional
+        The most points on the new branch.
+    until : str, optional
+        End it at its first bifurcation of this type.
+    progress : callable, optional
+        Called with each new point.
+
+    Returns
+    -------
+    CycleBranch
+        The crossing branch (:mod:`~aeroharvest.analysis.bifurcation.switching`), its first point
+        a step from the branch point; its settings and parameter ``branch``'s.
+
+    Raises
+    ------
+    ParameterError
+        For a label that is not a branch point of ``branch``, a side other than +1 or -1, or a
+        point that is not a simple branch point.
+
+    Examples
+    --------
+    >>> import aeroharvest as ah
+    >>> case = ah.with_overrides(ah.load_case("seed-quasi-steady"), ["structure.delta=-10"])
+    >>> branch = ah.continue_cycles(case, stop=1.3, max_points=16)
+    >>> other = ah.switch_branch(branch, "BP1", stop=1.7)
+    >>> [b.label for b in other.bifurcations], other.points[1].stable
+    (['PD1'], True)
+    """
+    from aeroharvest.analysis.bifurcation.continuation import Continuation, march_from
+    from aeroharvest.analysis.bifurcation.switching import switch_start
+    from aeroharvest.analysis.cycles.shooting import ShootingProblem
+
+    found = [b for b in branch.bifurcations if b.label == label]
+    if not found or found[0].type != "branch-point":
+        labels = [b.label for b in branch.bifurcations if b.type == "branch-point"]
+        raise ParameterError(
+            f"label = {label!r} is not a branch point of this branch; its branch points are "
+            f"{', '.join(labels) or 'none'}",
+            field="label",
+            value=label,
+        )
+    if side not in (1, -1):
+        raise ParameterError(f"side = {side!r}: +1 or -1", field="side", value=side)
+    point = found[0].point
+    k = next(i for i, p in enumerate(branch.points) if p is point)
+    if not 0 < k < len(branch.points) - 1:
+        raise ParameterError(f"{label} is an end of the branch: it needs a point on each side")
+    settings = branch.settings
+    axis = ParameterAxis(branch.case, branch.key, branch.speed, role="continuation")
+    family = CaseFamily(axis, settings.displacement_bound)
+    size = np.max(np.abs(point.states), axis=0)
+    scale = np.maximum(size / max(size[family.phase_index], 1e-300), 1e-9 * size.max())
+    unit = None if axis.is_speed else max(abs(point.value), 1e-3)
+    problem = ShootingProblem(family, settings, scale, point.period, point.value, unit)
+    before, after = branch.points[k - 1], branch.points[k + 1]
+    first, tangent = switch_start(problem, point, before, after, ds=settings.step, side=side)
+    march = Continuation(
+        problem,
+        family,
+        settings,
+        stop=check_range("stop", stop),
+        targets=list(dict.fromkeys(check_range("at", v) for v in at)),
+        max_points=max_points,
+        until=until,
+        divergence=None,
+        parameter=branch.key,
+        progress=progress,
+    )
+    trace = march_from(march, first, tangent)
+    warned = branch_warning(
+        branch.case, [p.value for p in trace.points], [p.amplitude["alpha"] for p in trace.points]
+    )
+    warnings = () if warned is None else (warned,)
+    return CycleBranch(
+        case=branch.case,
+        parameter=branch.parameter,
+        speed=branch.speed,
+        points=trace.points,
+        bifurcations=trace.bifurcations,
+        hopf=None,
+        status=trace.status,
+        message=with_warnings(f"from {label} at {point.value:.10g}: {trace.message}", warnings),
+        settings=settings,
+        linear_flutter_speed=branch.linear_flutter_speed,
+        warnings=warnings,
+        key=branch.key,
     )

@@ -39,19 +39,6 @@ from aeroharvest.status import BranchStatus
 from aeroharvest.validation import ParameterError, check_choice, check_range
 
 
-def _tangent(jac: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
-    """The unit null vector of the cycle and phase rows, oriented along ``previous``."""
-    tau = None
-    if previous is not None:
-        tau = shooting.solve_or_none(
-            np.vstack([jac, previous[None, :]]), np.concatenate([np.zeros(len(jac)), [1.0]])
-        )
-    if tau is None:  # the first point, or a singular bordered system: the SVD's null vector
-        tau = np.linalg.svd(jac)[2][-1]
-    tau = tau / np.linalg.norm(tau)
-    return -tau if previous is not None and tau @ previous < 0 else tau
-
-
 @dataclass(frozen=True, eq=False)
 class _Node:
     """A converged point of the march, with what the detectors need."""
@@ -135,7 +122,7 @@ class Continuation:
         trivial, others = split_multipliers(values)
         return _Node(
             solution=solution,
-            tangent=_tangent(solution.jacobian, previous),
+            tangent=shooting.tangent(solution.jacobian, previous),
             multipliers=np.concatenate([[trivial], others]),
             value=value,
         )
@@ -158,6 +145,7 @@ class Continuation:
             energy_residual=measures.energy_residual,
             return_residual=measures.return_residual,
             label=label,
+            extrema=measures.extrema,
         )
         if self.progress is not None:
             self.progress(point)
@@ -564,7 +552,7 @@ def continue_family(
             status=status,
             message=f"the first cycle did not converge at {parameter} = {value0:.8g}: {status.hint}",
         )
-    tau = _tangent(first.jacobian, None)
+    tau = shooting.tangent(first.jacobian, None)
     if direction is not None:
         if np.sign(tau[-1]) != direction:
             tau = -tau
@@ -582,7 +570,13 @@ def continue_family(
         parameter=parameter,
         progress=progress,
     )
-    march.start(first, tau)
+    return march_from(march, first, tau)
+
+
+def march_from(march: Continuation, first: Solution, tangent: np.ndarray) -> BranchTrace:
+    """Run ``march`` from the converged cycle ``first`` along ``tangent`` to its end, the user's
+    values it missed said in its message (:func:`continue_family`, and a switch of branches)."""
+    march.start(first, tangent)
     trace = march.run()
     missing = march.missing_targets()
     if missing:

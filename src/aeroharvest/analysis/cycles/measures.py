@@ -22,7 +22,7 @@ no work over a closed cycle (they are conservative), so they do not enter.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import MappingProxyType
 
 import numpy as np
@@ -37,7 +37,8 @@ class CycleMeasures:
     """What is measured on one closed period of a cycle (module docstring): the half
     peak-to-peak ``amplitude`` of every state, the means of Eq. (4) ``power``, the mean
     ``aerodynamic_power`` and the scale it is judged against (``aerodynamic_scale``), the
-    ``energy_residual`` and the ``return_residual`` ``max |y(T) - y(0)|`` over the amplitudes."""
+    ``energy_residual`` and the ``return_residual`` ``max |y(T) - y(0)|`` over the amplitudes, and
+    the ``extrema`` ``(min, max)`` of every state (an asymmetric cycle's offset is their mean)."""
 
     amplitude: Mapping[str, float]
     power: Mapping[str, float]
@@ -45,6 +46,7 @@ class CycleMeasures:
     aerodynamic_scale: float
     energy_residual: float | None
     return_residual: float
+    extrema: Mapping[str, tuple[float, float]] = field(default_factory=dict)
 
 
 def moment_measures(
@@ -72,6 +74,12 @@ def moment_measures(
         aerodynamic_scale=scale,
         energy_residual=float((aero - dissipated) / scale) if scale > 0 else None,
         return_residual=float(np.max(np.abs(y_end - y0) / sizes)),
+        extrema=MappingProxyType(
+            {
+                label: (float(lo), float(hi))
+                for label, hi, lo in zip(labels, highs, lows, strict=True)
+            }
+        ),
     )
 
 

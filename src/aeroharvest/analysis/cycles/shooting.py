@@ -442,6 +442,33 @@ def newton(
     return None
 
 
+def tangent(jac: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
+    """The unit null vector of the cycle and phase rows, oriented along ``previous``.
+
+    Parameters
+    ----------
+    jac : numpy.ndarray
+        The ``(mn+1, mn+2)`` rows' Jacobian at a point of a branch.
+    previous : numpy.ndarray or None
+        The previous point's tangent (the new one is the solution bordered by it, on its side),
+        or None for the first point.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(mn+2,)``, of unit length.
+    """
+    tau = None
+    if previous is not None:
+        tau = solve_or_none(
+            np.vstack([jac, previous[None, :]]), np.concatenate([np.zeros(len(jac)), [1.0]])
+        )
+    if tau is None:  # the first point, or a singular bordered system: the SVD's null vector
+        tau = np.linalg.svd(jac)[2][-1]
+    tau = tau / np.linalg.norm(tau)
+    return -tau if previous is not None and tau @ previous < 0 else tau
+
+
 def split_multipliers(values: np.ndarray) -> tuple[complex, np.ndarray]:
     """The trivial multiplier (nearest 1) and the others, largest modulus first."""
     k = int(np.argmin(np.abs(values - 1.0)))
