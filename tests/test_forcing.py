@@ -276,7 +276,9 @@ def test_the_optimum_load_of_a_weakly_coupled_harvester_is_one_over_eta_omega():
     case = _no_air(
         Forcing(frequency=w, plunge_force=1.0), ah.Harvester(kappa=kappa, lam=1, eta=eta)
     )
-    found = ah.optimum_load(case, 0.0, np.geomspace(0.1, 100, 13), ah.LoadSettings(tolerance=1e-4))
+    found = ah.optimum_load(
+        case, 0.0, np.geomspace(0.1, 100, 13), settings=ah.LoadSettings(tolerance=1e-4)
+    )
     assert found.status == "found" and found.response == "forced-exact"
     assert found.optimum_load * eta * w == pytest.approx(1.0, abs=2e-4)
     assert found.optimum_power == pytest.approx(_sdof_power(found.optimum_load, w, kappa, eta))
@@ -290,7 +292,9 @@ def test_the_optimum_load_of_a_strongly_coupled_harvester_is_the_closed_form_s()
     case = _no_air(
         Forcing(frequency=w, plunge_force=1.0), ah.Harvester(kappa=kappa, lam=1, eta=eta)
     )
-    found = ah.optimum_load(case, 0.0, np.geomspace(0.1, 100, 13), ah.LoadSettings(tolerance=1e-4))
+    found = ah.optimum_load(
+        case, 0.0, np.geomspace(0.1, 100, 13), settings=ah.LoadSettings(tolerance=1e-4)
+    )
     best = minimize_scalar(
         lambda x: -_sdof_power(math.exp(x), w, kappa, eta),
         bounds=(math.log(0.1), math.log(100)),
@@ -326,7 +330,9 @@ def test_the_optimum_load_of_a_limit_cycle_is_a_maximum_of_its_power():
     """Without forcing: the cycle at the speed; the found load's cycle harvests more than the
     cycles a tolerance away, each found anew by limit_cycle."""
     case = ah.load_case("seed-quasi-steady")
-    found = ah.optimum_load(case, 2.2, np.geomspace(1e7, 1e10, 7), ah.LoadSettings(tolerance=1e-2))
+    found = ah.optimum_load(
+        case, 2.2, np.geomspace(1e7, 1e10, 7), settings=ah.LoadSettings(tolerance=1e-2)
+    )
     assert found.status == "found" and found.response == "limit-cycle"
     powers = []
     for lam in (found.bracket[0], found.optimum_load, found.bracket[1]):
@@ -436,3 +442,36 @@ def test_the_si_window_means_are_the_si_history_s_own_means(tmp_path):
     assert np.trapezoid(v**2 / 1e5, t) / span == pytest.approx(means["P_e"], rel=1e-6)
     force = 0.3 * np.cos(2 * np.pi * 4.0 * t)
     assert np.trapezoid(force * h_dot, t) / span == pytest.approx(means["P_forcing"], rel=1e-6)
+
+
+def test_above_flutter_there_is_no_steady_forced_response_to_match():
+    """Above the flutter speed a mode grows under any forcing: the frequency response says
+    "unstable" (exit 3), and the load matching counts no such load (review H1)."""
+    case = _seed("seed-quasi-steady", Forcing(frequency=0.6, plunge_force=1e-3))
+    response = ah.frequency_response(case, 2.2, [0.6])
+    assert response.status == "unstable" and "flutters" in response.message
+    assert ah.frequency_response(case, 1.0, [0.6]).status == "computed"
+    matched = ah.optimum_load(case, 2.2, [1e7, 1e8, 1e9])
+    assert matched.status == "not-established"
+    assert all(s.startswith("unstable") for s in matched.point_status)
+    assert matched.to_dict()["bracket"] == [None, None]  # no NaN in the JSON
+    result = CliRunner().invoke(
+        main, ["frf", "seed-quasi-steady", "--speed", "2.2"] + ["--frequencies", "0.6"]
+    )
+    assert result.exit_code == 3 and "unstable" in result.stdout
+
+
+def test_a_settled_asymmetric_response_over_an_odd_number_of_periods_is_called_settled():
+    """With a quadratic spring the response has even harmonics; over 47 whole periods the two
+    halves compared are 23 whole periods each, so a settled response changes by nothing but the
+    integration's error (review M4)."""
+    case = _no_air(Forcing(frequency=0.6, plunge_force=2e-2))
+    case = dataclasses.replace(
+        case, stiffness=ah.StiffnessNonlinearity(plunge=ah.DegreeOfFreedomStiffness(quadratic=0.5))
+    )
+    run = ah.simulate(case, speed=0.0, t_end=3000.0, **ACCURATE)
+    summary = ah.window_summary(run, 47 * case.forcing.period * (1 + 1e-9))
+    assert summary["window"][1] - summary["window"][0] == pytest.approx(47 * case.forcing.period)
+    extrema = summary["extrema"]["h"]
+    assert abs(extrema["max"] + extrema["min"]) > 1e-4  # the even harmonics' offset
+    assert summary["window_change"] < 1e-8

@@ -45,6 +45,7 @@ EVERY_STATUS = {
     "edge-of-range": 3,
     "unreachable": 3,
     "inaccurate": 4,  # a point failed its own accuracy check (issue 17)
+    "unstable": 3,  # a frequency response above the flutter speed
     # boundaries and marches
     "traced": 0,
     "incomplete": 3,
@@ -126,7 +127,7 @@ def results():
         ah.continue_cycles(case, stop=2.05, max_points=5),
         ah.hopf_boundary(case, "harvester.kappa", [2e-6, 8e-6]),
         ah.march(case, [2.05, 2.1], ah.MarchSettings(settle_time=300.0, window=50.0)),
-        ah.optimum_load(case, 2.2, [1e7, 1e8, 1e9, 1e10], ah.LoadSettings(tolerance=1e-2)),
+        ah.optimum_load(case, 2.2, [1e7, 1e8, 1e9, 1e10], settings=ah.LoadSettings(tolerance=1e-2)),
         ah.optimum_load(case, 1.0, [1e7, 1e8, 1e9]),
     ]
 

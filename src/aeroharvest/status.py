@@ -130,6 +130,13 @@ class FrequencyResponseStatus(Status):
     """The linear frequency response to a harmonic plunge force or base acceleration (``frf``)."""
 
     COMPUTED = "computed", ANSWER, "the response was computed at every frequency"
+    UNSTABLE = (
+        "unstable",
+        NO_ANSWER,
+        "the section is unstable at this speed: no steady forced response exists (the transfer "
+        "function is computed all the same)",
+        "lower the speed below the flutter speed",
+    )
 
 
 class LoadStatus(Status):

@@ -227,7 +227,7 @@ def load(case, assignments, no_harvester, speed, loads, tolerance, out, force, a
     check_speed("speed", speed)
     settings = LoadSettings(tolerance=tolerance)
     check_out(out, "load-matching", force)
-    result = optimum_load(resolved, speed, grid, settings)
+    result = optimum_load(resolved, speed, grid, settings=settings)
     before_output()
     dataset = result.to_xarray()
     if out is not None:

@@ -159,7 +159,7 @@ def simulate(
     if dt is not None:
         check_range("dt", dt, above=0.0)
     samples = time_history_samples(t_end, method=method, dt=dt, save_every=save_every)
-    states = len(resolved.state_labels)
+    states = len(resolved.state_labels) + (2 if resolved.forcing is not None else 0)  # phase
     needed = time_history_bytes(samples, states)
     every = math.ceil(needed / (SHARE * (available_memory() or needed)) * (save_every or 1))
     check_memory(

@@ -4,7 +4,8 @@
 
 * ``plunge_force`` ``f cos(Omega tau)`` on the right of Eq. (1)'s plunge row (dimensionless:
   ``F / (m omega_h^2 b)``), or
-* ``base_acceleration`` ``a cos(Omega tau)`` of the mount (dimensionless: ``a / (omega_h^2 b)``):
+* ``base_acceleration`` ``a cos(Omega tau)`` of the mount, positive down as ``h`` (dimensionless:
+  ``a / (omega_h^2 b)``):
   ``h`` is then the plunge *relative to the mount*, as the springs, dampers, freeplay and the
   transducer see it, while the inertia and the air see the absolute motion ``h + h_b`` with
   ``h_b = -a cos(Omega tau) / Omega^2``. The plunging mass and the apparent mass take

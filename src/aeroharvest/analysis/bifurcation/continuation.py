@@ -32,7 +32,6 @@ from aeroharvest.analysis.cycles.shooting import (
     ShootingProblem,
     Solution,
     newton,
-    split_multipliers,
 )
 from aeroharvest.processes import stop_at_safe_points
 from aeroharvest.status import BranchStatus
@@ -118,12 +117,10 @@ class Continuation:
     def node_of(self, solution: Solution, previous: np.ndarray | None) -> _Node:
         """A converged solution as a point of the march: its tangent and its multipliers."""
         _, _, value = self.problem.unpack(solution.x)
-        values = np.linalg.eigvals(shooting.monodromy(solution.runs))
-        trivial, others = split_multipliers(values)
         return _Node(
             solution=solution,
             tangent=shooting.tangent(solution.jacobian, previous),
-            multipliers=np.concatenate([[trivial], others]),
+            multipliers=shooting.floquet_multipliers(self.problem, solution),
             value=value,
         )
 
@@ -160,13 +157,8 @@ class Continuation:
     def start(self, first: Solution, tangent: np.ndarray) -> None:
         """The first point, converged with the parameter held, and the tangent to leave it by."""
         _, _, value = self.problem.unpack(first.x)
-        trivial, others = split_multipliers(np.linalg.eigvals(shooting.monodromy(first.runs)))
-        self.node = _Node(
-            solution=first,
-            tangent=tangent,
-            multipliers=np.concatenate([[trivial], others]),
-            value=value,
-        )
+        multipliers = shooting.floquet_multipliers(self.problem, first)
+        self.node = _Node(solution=first, tangent=tangent, multipliers=multipliers, value=value)
         self.points.append(self.point_of(self.node))
         self.first_size = self.size_of(self.node)
 
@@ -212,12 +204,13 @@ class Continuation:
                 return events.indicators(node)[kind]
 
             found, located = self.locate(base, ds, test, before[kind], after[kind])
-            if found is not None:
-                point = self.record(base, found, kind)
-                label = f"{events.LABELS[kind]}{1 + sum(b.type == kind for b in self.bifurcations)}"
-                self.bifurcations.append(
-                    Bifurcation(type=kind, point=point, label=label, located=located)
-                )
+            if found is None or events.inaccurate(found.multipliers, 0.0, self.settings, ""):
+                found, located = new, False  # not located: the step's end, said to be a guess
+            point = self.record(base, found, kind)
+            label = f"{events.LABELS[kind]}{1 + sum(b.type == kind for b in self.bifurcations)}"
+            self.bifurcations.append(
+                Bifurcation(type=kind, point=point, label=label, located=located)
+            )
 
     def record(self, base: _Node, found: _Node, label: str) -> BranchPoint:
         """A point found between ``base`` and the next node, kept with its place along the
@@ -423,6 +416,9 @@ class Continuation:
                 "its other side) or, with freeplay, cycles shrinking into the gap (a grazing, "
                 "not located here)",
             )
+        why = events.inaccurate(new.multipliers, new.value, self.settings, self.parameter)
+        if why:  # checked before anything between the two points is kept
+            return self.end(BranchStatus.INACCURATE, why)
         self.detect(node, new, ds)
         if self.until is not None and any(b.type == self.until for b in self.bifurcations):
             return self.end(
@@ -444,10 +440,7 @@ class Continuation:
 
     def accept(self, new: _Node, solution: Solution) -> bool:
         """``new`` as the next point of the branch; False if it ends the branch (past the
-        displacement bound, past static divergence, or its own accuracy check failed: not kept)."""
-        why = events.inaccurate(new.multipliers, new.value, self.settings, self.parameter)
-        if why:
-            return self.end(BranchStatus.INACCURATE, why)
+        displacement bound, past static divergence)."""
         point = self.point_of(new)
         self.points.append(point)
         self.node = new

@@ -13,9 +13,8 @@ from aeroharvest.analysis.cycles.measures import FixedCase
 from aeroharvest.analysis.cycles.shooting import (
     ShootingProblem,
     ShootingSettings,
-    monodromy,
+    floquet_multipliers,
     newton,
-    split_multipliers,
 )
 from aeroharvest.analysis.time.simulate import state_bounds
 from aeroharvest.integrators import IntegratorSettings, Trajectory, integrate
@@ -117,8 +116,8 @@ def close_orbit(
     solution = newton(problem, x, None, fixed_value=True, on_residual=norms.append)
     if solution is None:
         return Closure(problem, x, False, norms[-1] if norms else np.inf)
-    trivial, others = split_multipliers(np.linalg.eigvals(monodromy(solution.runs)))
-    return Closure(problem, solution.x, True, norms[-1], np.concatenate([[trivial], others]))
+    multipliers = floquet_multipliers(problem, solution)
+    return Closure(problem, solution.x, True, norms[-1], multipliers)
 
 
 def stability_text(multipliers: np.ndarray | None, smooth: bool) -> str:

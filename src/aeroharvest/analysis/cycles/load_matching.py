@@ -198,7 +198,7 @@ class LoadMatch(Outcome):
             "point_status": list(self.point_status),
             "optimum_load": None if np.isnan(self.optimum_load) else self.optimum_load,
             "optimum_power": None if np.isnan(self.optimum_power) else self.optimum_power,
-            "bracket": list(self.bracket),
+            "bracket": [None if np.isnan(b) else float(b) for b in self.bracket],
             "status": self.status,
             "message": self.message,
             "case": self.case.to_dict(),
@@ -254,6 +254,8 @@ def _exact(case: Case, speed: float) -> Callable[[float], tuple[float, str]]:
         for kind, amplitude in inputs:
             if amplitude != 0.0:
                 response = frequency_response(loaded, speed, [forcing.frequency], input=kind)
+                if response.status != "computed":  # it flutters at this load: no steady response
+                    return np.nan, f"{response.status}: the section flutters at this load"
                 assert response.v is not None
                 v += complex(response.v[0]) * amplitude
         return abs(v) ** 2 / (2.0 * lam), ESTABLISHED
@@ -296,7 +298,7 @@ def _cycle(case: Case, speed: float, settings: LoadSettings) -> Callable:
 
 
 def optimum_load(
-    case: Case, speed: float, loads, settings: LoadSettings | None = None
+    case: Case, speed: float, loads, *, settings: LoadSettings | None = None
 ) -> LoadMatch:
     """The power into the load over ``loads`` and the load that maximises it (module docstring).
 
@@ -374,9 +376,14 @@ def _refined(grid, powers, statuses, power, tolerance: float) -> dict:
     if not np.isfinite(usable[k]):
         message = "no load gave an established power: " + "; ".join(sorted(set(statuses)))
         return nothing | {"status": LoadStatus.NOT_ESTABLISHED, "message": message}
-    if usable[k] <= 0.0:
+    if usable[k] <= 0.0 and not np.any(np.isnan(powers)):
         message = "no power at any load: the motion decays at every load of the grid"
         return nothing | {"status": LoadStatus.NO_POWER, "message": message}
+    if usable[k] <= 0.0:
+        message = "no power at the loads established, and some were not: " + "; ".join(
+            sorted({s for s in statuses if s != ESTABLISHED})
+        )
+        return nothing | {"status": LoadStatus.NOT_ESTABLISHED, "message": message}
     if k in (0, len(grid) - 1):
         end = "lowest" if k == 0 else "highest"
         message = (
@@ -426,6 +433,9 @@ def _refined(grid, powers, statuses, power, tolerance: float) -> dict:
         f"P_e = {value:.8g} is largest at lambda = {best:.8g}, above its values at "
         f"{bracket[0]:.8g} and {bracket[1]:.8g} (a tolerance {tolerance:g} in log lambda away)"
     )
+    failed = [f"{lam:.6g}" for lam, p in zip(grid, powers, strict=True) if np.isnan(p)]
+    if failed:  # the largest of those established: say which were not
+        message += f"; of the grid, lambda = {', '.join(failed)} were not established"
     return {
         "optimum_load": best,
         "optimum_power": value,

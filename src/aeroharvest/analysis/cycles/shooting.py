@@ -469,8 +469,41 @@ def tangent(jac: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
     return -tau if previous is not None and tau @ previous < 0 else tau
 
 
-def split_multipliers(values: np.ndarray) -> tuple[complex, np.ndarray]:
-    """The trivial multiplier (nearest 1) and the others, largest modulus first."""
-    k = int(np.argmin(np.abs(values - 1.0)))
+def split_multipliers(
+    values: np.ndarray, vectors: np.ndarray | None = None, flow: np.ndarray | None = None
+) -> tuple[complex, np.ndarray]:
+    """The trivial multiplier and the others, largest modulus first.
+
+    The trivial one is the eigenvalue whose eigenvector lies along the flow ``f(x_0)`` (``M f =
+    f`` exactly), where the eigenvectors and the flow are given: near a fold or a branch point
+    another multiplier is as near 1, and the nearest would be either. Without them, the nearest 1.
+    """
+    if vectors is not None and flow is not None and np.linalg.norm(flow) > 0:
+        alignment = np.abs(flow @ vectors) / np.maximum(np.linalg.norm(vectors, axis=0), 1e-300)
+        k = int(np.argmax(alignment))
+    else:
+        k = int(np.argmin(np.abs(values - 1.0)))
     others = np.delete(values, k)
     return values[k], others[np.argsort(-np.abs(others))]
+
+
+def floquet_multipliers(problem: ShootingProblem, solution: Solution) -> np.ndarray:
+    """The Floquet multipliers of a converged cycle, the trivial one (along the flow) first.
+
+    Parameters
+    ----------
+    problem : ShootingProblem
+        Its shooting.
+    solution : Solution
+        The converged cycle.
+
+    Returns
+    -------
+    numpy.ndarray
+        The ``n`` multipliers: the trivial one, then the others, largest modulus first.
+    """
+    states, _, value = problem.unpack(solution.x)
+    values, vectors = np.linalg.eig(monodromy(solution.runs))
+    flow = problem.family.field(value)(states[0])
+    trivial, others = split_multipliers(values, vectors, flow)
+    return np.concatenate([[trivial], others])

@@ -59,9 +59,10 @@ class FrequencyResponse(Outcome):
     frequencies : numpy.ndarray
         The forcing frequencies ``Omega / omega_h``, shape ``(k,)``.
     h, alpha : numpy.ndarray
-        Complex amplitudes of the plunge (semichords) and the pitch (rad) per unit ``f``.
+        Complex amplitudes of the plunge (semichords; relative to the mount for a base
+        acceleration) and the pitch (rad) per unit input (``f`` or ``a``).
     v : numpy.ndarray or None
-        Complex amplitude of the voltage per unit ``f``; None without a harvester.
+        Complex amplitude of the voltage per unit input; None without a harvester.
     short_circuit : tuple of float
         Frequencies ``Omega / omega_h`` of the oscillatory modes with the circuit shorted.
     open_circuit : tuple of float
@@ -70,7 +71,8 @@ class FrequencyResponse(Outcome):
         What drives it: ``"plunge_force"`` (per unit ``f``) or ``"base_acceleration"`` (per unit
         ``a``, ``h`` relative to the mount).
     status : FrequencyResponseStatus, optional
-        ``"computed"``.
+        ``"computed"``, or ``"unstable"`` where the section flutters at the speed (no steady
+        response exists; the transfer function is computed all the same).
     message : str, optional
         What was computed, in words.
 
@@ -197,17 +199,22 @@ class FrequencyResponse(Outcome):
         )
 
 
+def _eigenvalues(case: Case, speed: float) -> np.ndarray:
+    from aeroharvest.analysis.linear.dispatch import eigenvalue_sweep
+
+    return eigenvalue_sweep(case, np.array([speed])).eigenvalues[0]
+
+
 def _modes(case: Case, speed: float) -> tuple[float, ...]:
     """The frequencies of the oscillatory modes at ``speed``, lowest first."""
-    from aeroharvest.analysis.linear.dispatch import eigenvalue_sweep
     from aeroharvest.analysis.linear.eigenvalues import OSCILLATORY
 
-    values = eigenvalue_sweep(case, np.array([speed])).eigenvalues[0]
+    values = _eigenvalues(case, speed)
     return tuple(sorted(float(w) for w in values.imag if w > OSCILLATORY))
 
 
 def frequency_response(
-    case: Case, speed: float, frequencies, input: str = "plunge_force"
+    case: Case, speed: float, frequencies, *, input: str = "plunge_force"
 ) -> FrequencyResponse:
     """The exact linear response to a harmonic plunge force or base acceleration (module docstring).
 
@@ -272,6 +279,15 @@ def frequency_response(
     else:
         lam = OPEN_CIRCUIT / harvester.eta
         opened = _modes(replace(case, harvester=replace(harvester, lam=lam)), speed)
+    status = FrequencyResponseStatus.COMPUTED
+    message = f"the response to a unit {input.replace('_', ' ')} was computed at every frequency"
+    growth = float(np.max(_eigenvalues(case, speed).real))
+    if growth > 0.0:  # a forced response on top of a growing mode is no steady response
+        status = FrequencyResponseStatus.UNSTABLE
+        message = (
+            f"the section is unstable at speed {speed:g} (a mode grows at the rate {growth:.4g}: "
+            f"it flutters), so no steady forced response exists; {message}, all the same"
+        )
     return FrequencyResponse(
         case=case,
         speed=speed,
@@ -282,5 +298,6 @@ def frequency_response(
         short_circuit=short,
         open_circuit=opened,
         input=input,
-        message=f"the response to a unit {input.replace('_', ' ')} was computed at every frequency",
+        status=status,
+        message=message,
     )

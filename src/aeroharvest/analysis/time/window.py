@@ -48,7 +48,8 @@ def window_summary(run: TimeHistory, duration: float) -> dict | None:
         power into the load) of Eq. (4), with a forcing ``P_forcing`` (the mean power the forcing
         puts in); ``extrema``: ``min`` and ``max`` of every state of the section over the window,
         on the run's interpolant; ``window_change``: the largest difference of a mean between the
-        window's two halves over the largest mean (small for a settled response). None for a run
+        window's two halves (with a forcing, its last two stretches of as many whole periods)
+        over the largest mean (small for a settled response). None for a run
         that did not complete (its window is not a result).
 
     Raises
@@ -76,7 +77,10 @@ def window_summary(run: TimeHistory, duration: float) -> dict | None:
     start = stop - duration
     window = _Window(run, start)
     whole = window.means(start, stop)
-    halves = [window.means(start, start + duration / 2), window.means(start + duration / 2, stop)]
+    half = duration / 2
+    if forcing is not None and duration >= 2 * forcing.period:  # whole periods in each half too
+        half = forcing.period * math.floor(duration / forcing.period / 2 + 1e-9)
+    halves = [window.means(stop - 2 * half, stop - half), window.means(stop - half, stop)]
     largest = max(abs(v) for v in whole.values())
     change = max(abs(halves[0][k] - halves[1][k]) for k in whole) / largest if largest else 0.0
     inside = run.t >= start
