@@ -52,8 +52,11 @@ class ContinuationSettings:
     displacement_bound : float, optional
         A cycle whose ``|h|`` or ``|alpha|`` passes this ends the branch (unbounded).
     trivial_tolerance : float, optional
-        A cycle whose trivial Floquet multiplier is off 1 by more than this fails its own check:
-        the branch ends there (status ``"inaccurate"``), the cycle not kept.
+        A cycle whose trivial Floquet multiplier (the one along the flow) is off 1 by more than
+        this fails its own check: the branch ends there (status ``"inaccurate"``), the cycle not
+        kept. The other multipliers, and so the stability and the bifurcations' tests, are then
+        no more accurate than this (a well-resolved cycle's is off by about 1e-9): 1e-3 keeps a
+        point whose stability is known to three digits.
     parameter_scale : float or None, optional
         The parameter's unit in the arclength (default: its value at the start, at least 1e-3
         for the speed and a thousandth of ``M`` for a case key, so that ``harvester.kappa``
