@@ -475,3 +475,15 @@ def test_a_settled_asymmetric_response_over_an_odd_number_of_periods_is_called_s
     extrema = summary["extrema"]["h"]
     assert abs(extrema["max"] + extrema["min"]) > 1e-4  # the even harmonics' offset
     assert summary["window_change"] < 1e-8
+
+
+def test_the_load_command_prices_its_work_and_takes_settings():
+    runner = CliRunner()
+    args = ["load", "seed-quasi-steady", "--speed", "2.2", "--loads", "1e7:1e10:40"]
+    refused = runner.invoke(main, [*args, "--budget", "1s"])
+    assert (
+        refused.exit_code == 2 and "limit cycles" in refused.output and "--budget" in refused.output
+    )
+    own = runner.invoke(main, [*args, "--setting", "tolerance=1e-2"])
+    assert own.exit_code == 2 and "set it with --tol" in own.output
+    assert "cycle," not in runner.invoke(main, ["load", "--help"]).output

@@ -14,7 +14,7 @@ from aeroharvest.cli.app import (
     resolve_case,
 )
 from aeroharvest.cli.costs import budget_option, check_work
-from aeroharvest.cli.estimates import lco_work
+from aeroharvest.cli.estimates import lco_work, load_work
 from aeroharvest.cli.progress import settling_bar
 from aeroharvest.cli.settings import apply_settings, setting_option
 from aeroharvest.cli.support import (
@@ -205,13 +205,18 @@ def _si_text(result, scales) -> None:
 )
 @force_option
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+@setting_option("aeroharvest.analysis.cycles.load_matching.LoadSettings", "tolerance,cycle")
+@budget_option
 @user_errors
-def load(case, assignments, no_harvester, speed, loads, tolerance, out, force, as_json) -> None:
+def load(
+    case, assignments, no_harvester, speed, loads, tolerance, out, force, as_json, setting_pairs=()
+) -> None:
     """The harvested power against the load resistance, and the load that maximises it.
 
     With a [forcing]: its steady forced response (exact for a linear section, settled in time
     otherwise); without: the limit cycle at the speed."""
     from aeroharvest.analysis.cycles.load_matching import LoadSettings, optimum_load
+    from aeroharvest.display import progress_bar
     from aeroharvest.storage import write_dataset
     from aeroharvest.sweeps import parse_range
 
@@ -226,8 +231,16 @@ def load(case, assignments, no_harvester, speed, loads, tolerance, out, force, a
         grid = grid * si_parameter(resolved, "harvester.R").factor
     check_speed("speed", speed)
     settings = LoadSettings(tolerance=tolerance)
+    settings = apply_settings(settings, setting_pairs, {"tolerance": "--tol"}, scales)
+    check_work(load_work(resolved, speed, settings, len(grid)))
     check_out(out, "load-matching", force)
-    result = optimum_load(resolved, speed, grid, settings=settings)
+    with progress_bar(desc="load", unit="load") as bar:
+
+        def progress(lam: float, power: float) -> None:
+            bar.set_postfix(lam=f"{lam:.4g}")
+            bar.update()
+
+        result = optimum_load(resolved, speed, grid, settings=settings, progress=progress)
     before_output()
     dataset = result.to_xarray()
     if out is not None:

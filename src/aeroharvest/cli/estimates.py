@@ -286,3 +286,32 @@ def reproduce_work(quick: bool, workers: int | None) -> Work:
         "use --quick",
         cores=min(workers or cores, cores),
     )
+
+
+#: The evaluations a load matching makes beyond its grid: the bounded Brent refinement (at most
+#: about 20 at the default tolerance) and the two sides of its check.
+LOAD_REFINEMENT = 24
+
+
+def load_work(case: Any, speed: float, settings: Any, points: int) -> Work:
+    """``load``: the grid's loads and the refinement, each a limit cycle (settling up to its
+    ``max_time``), a settled forced run (to ``t_end``) or, linear and forced, a transfer function."""
+    evaluations = points + LOAD_REFINEMENT
+    if case.forcing is not None and case.is_linear:
+        each, what = SECONDS["Hopf point"], "transfer functions"
+    elif case.forcing is not None:
+        rate = step_rate(case, speed, settings.integrator)
+        each, what = (
+            rate.seconds(rate.steps(settings.t_end)),
+            f"forced runs to t = {settings.t_end:g}",
+        )
+    else:
+        cycle = settings.cycle
+        each = _lco_seconds(case, step_rate(case, speed, cycle.integrator), cycle)
+        what = "limit cycles"
+    return Work(
+        evaluations * each,
+        f"up to {count(evaluations)} {what}",
+        f"--loads with {points} loads",
+        "give fewer --loads" + (", or a shorter --setting t_end" if case.forcing else ""),
+    )

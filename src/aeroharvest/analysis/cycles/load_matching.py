@@ -298,7 +298,12 @@ def _cycle(case: Case, speed: float, settings: LoadSettings) -> Callable:
 
 
 def optimum_load(
-    case: Case, speed: float, loads, *, settings: LoadSettings | None = None
+    case: Case,
+    speed: float,
+    loads,
+    *,
+    settings: LoadSettings | None = None,
+    progress: Callable[[float, float], None] | None = None,
 ) -> LoadMatch:
     """The power into the load over ``loads`` and the load that maximises it (module docstring).
 
@@ -313,6 +318,9 @@ def optimum_load(
         loads over decades).
     settings : LoadSettings, optional
         The refinement's tolerance and how each point is computed.
+    progress : callable, optional
+        Called as ``progress(lam, P_e)`` after each load's power (the grid's, then the
+        refinement's).
 
     Returns
     -------
@@ -351,6 +359,14 @@ def optimum_load(
         power = _exact(case, speed) if case.is_linear else _settled(case, speed, settings)
     else:
         response, power = "limit-cycle", _cycle(case, speed, settings)
+    if progress is not None:
+        bare = power
+
+        def power(lam: float) -> tuple[float, str]:
+            found = bare(lam)
+            progress(lam, found[0])
+            return found
+
     points = [power(float(lam)) for lam in grid]
     powers = np.array([p for p, _ in points])
     statuses = tuple(s for _, s in points)
