@@ -174,6 +174,7 @@ SETTINGS_OF_COMMANDS = [
     "aeroharvest.analysis.time.march.MarchSettings",
     "aeroharvest.analysis.time.response.ResponseSettings",
     "aeroharvest.analysis.cycles.common.CycleSettings",
+    "aeroharvest.analysis.cycles.load_matching.LoadSettings",
     "aeroharvest.analysis.bifurcation.branch.ContinuationSettings",
     "aeroharvest.integrators.settings.IntegratorSettings",
 ]
