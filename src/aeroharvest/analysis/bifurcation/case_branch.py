@@ -259,24 +259,36 @@ def continue_cycles(
         settings=settings,
         progress=progress,
     )
+    status, message = _target_status(first, stop, trace.status, trace.message, parameter)
+    return _cycle_branch(
+        case,
+        trace,
+        status,
+        message,
+        parameter=axis.describe(),
+        speed=speed,
+        hopf=first.hopf,
+        settings=settings,
+        linear_flutter_speed=None if linear is None else linear.speed,
+        key=parameter,
+    )
+
+
+def _cycle_branch(case: Case, trace, status: BranchStatus, message: str, **fields) -> CycleBranch:
+    """The branch of a continuation's ``trace``, warned where its pitch leaves the model's
+    validity (``fields``: the rest of :class:`CycleBranch`'s)."""
     found = branch_warning(
         case, [p.value for p in trace.points], [p.amplitude["alpha"] for p in trace.points]
     )
     warnings = () if found is None else (found,)
-    status, message = _target_status(first, stop, trace.status, trace.message, parameter)
     return CycleBranch(
         case=case,
-        parameter=axis.describe(),
-        speed=speed,
         points=trace.points,
         bifurcations=trace.bifurcations,
-        hopf=first.hopf,
         status=status,
         message=with_warnings(message, warnings),
-        settings=settings,
-        linear_flutter_speed=None if linear is None else linear.speed,
         warnings=warnings,
-        key=parameter,
+        **fields,
     )
 
 
@@ -375,21 +387,15 @@ def switch_branch(
         progress=progress,
     )
     trace = march_from(march, first, tangent)
-    warned = branch_warning(
-        branch.case, [p.value for p in trace.points], [p.amplitude["alpha"] for p in trace.points]
-    )
-    warnings = () if warned is None else (warned,)
-    return CycleBranch(
-        case=branch.case,
+    return _cycle_branch(
+        branch.case,
+        trace,
+        trace.status,
+        f"from {label} at {point.value:.10g}: {trace.message}",
         parameter=branch.parameter,
         speed=branch.speed,
-        points=trace.points,
-        bifurcations=trace.bifurcations,
         hopf=None,
-        status=trace.status,
-        message=with_warnings(f"from {label} at {point.value:.10g}: {trace.message}", warnings),
         settings=settings,
         linear_flutter_speed=branch.linear_flutter_speed,
-        warnings=warnings,
         key=branch.key,
     )

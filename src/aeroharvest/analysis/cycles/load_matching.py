@@ -6,7 +6,7 @@ refined by bounded Brent iteration on ``log lambda`` between its neighbours, to 
 ``P_e`` is depends on the case:
 
 * with a ``[forcing]`` and a linear section: the exact steady response to the forcing, from the
-  transfer function (:func:`~aeroharvest.analysis.linear.frequency_response.frequency_response`;
+  transfer function (:func:`~aeroharvest.analysis.linear.frequency_response.transfer`;
   a plunge force and a base acceleration add as complex amplitudes);
 * with a ``[forcing]`` and structural nonlinearities: the settled forced response in time, the
   means over the final window of a run (:func:`~aeroharvest.analysis.time.window.window_summary`),
@@ -36,14 +36,14 @@ import numpy as np
 from aeroharvest import display
 from aeroharvest.analysis.cycles.common import CycleSettings
 from aeroharvest.analysis.cycles.limit_cycle import limit_cycle
-from aeroharvest.analysis.linear.frequency_response import frequency_response
+from aeroharvest.analysis.linear.frequency_response import growth_rate, transfer
 from aeroharvest.analysis.time.simulate import simulate
 from aeroharvest.analysis.time.window import window_summary
 from aeroharvest.integrators import IntegratorSettings
 from aeroharvest.model import Case
 from aeroharvest.model.case import check_case
 from aeroharvest.results import Outcome
-from aeroharvest.status import CycleStatus, LoadStatus
+from aeroharvest.status import CycleStatus, FrequencyResponseStatus, LoadStatus
 from aeroharvest.validation import ParameterError, check_range
 
 #: What ``P_e`` is, by the kind of case (module docstring).
@@ -250,14 +250,14 @@ def _exact(case: Case, speed: float) -> Callable[[float], tuple[float, str]]:
 
     def power(lam: float) -> tuple[float, str]:
         loaded = _with_load(case, lam)
+        if growth_rate(loaded, speed) > 0.0:  # it flutters at this load: no steady response
+            return np.nan, f"{FrequencyResponseStatus.UNSTABLE}: the section flutters at this load"
         v = 0.0j
         for kind, amplitude in inputs:
-            if amplitude != 0.0:
-                response = frequency_response(loaded, speed, [forcing.frequency], input=kind)
-                if response.status != "computed":  # it flutters at this load: no steady response
-                    return np.nan, f"{response.status}: the section flutters at this load"
-                assert response.v is not None
-                v += complex(response.v[0]) * amplitude
+            if amplitude != 0.0:  # the transfer function alone: no resonances asked for
+                _, voltage = transfer(loaded, speed, np.array([forcing.frequency]), kind)
+                assert voltage is not None
+                v += complex(voltage[0]) * amplitude
         return abs(v) ** 2 / (2.0 * lam), ESTABLISHED
 
     return power

@@ -213,6 +213,65 @@ def _modes(case: Case, speed: float) -> tuple[float, ...]:
     return tuple(sorted(float(w) for w in values.imag if w > OSCILLATORY))
 
 
+def transfer(
+    case: Case, speed: float, omega: np.ndarray, input: str
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """The complex amplitudes per unit ``input`` at the frequencies ``omega`` (module docstring).
+
+    Parameters
+    ----------
+    case : Case
+        The case.
+    speed : float
+        ``U / (omega_h b)``.
+    omega : numpy.ndarray
+        Frequencies ``Omega / omega_h``, each > 0 (not checked here).
+    input : str
+        One of :data:`INPUTS` (not checked here).
+
+    Returns
+    -------
+    states : numpy.ndarray
+        ``(k, 2)``: ``h`` and ``alpha`` at each frequency.
+    v : numpy.ndarray or None
+        ``(k,)``, the voltage; None without a harvester.
+    """
+    system = AeroelasticSystem(case)
+    states = np.empty((omega.size, 2), dtype=complex)
+    inertia = case.structure.mass_matrix()[:, 0]
+    for k, w in enumerate(omega):
+        impedance, _ = system.impedance(1j * w, speed)
+        drive = np.array([1.0, 0.0], dtype=complex)
+        if input == "base_acceleration":  # the inertia and the air see h - e_h / w^2
+            drive = -inertia + case.aero.impedance(1j * w, speed)[0][:, 0] / w**2
+        states[k] = np.linalg.solve(impedance, drive)
+    harvester = case.harvester
+    v = None
+    if harvester is not None:
+        s = 1j * omega
+        v = -harvester.kappa * s * states[:, 0] / (harvester.eta * s + 1.0 / harvester.lam)
+    return states, v
+
+
+def growth_rate(case: Case, speed: float) -> float:
+    """The largest real part of the section's eigenvalues at ``speed`` (> 0: it flutters, and no
+    steady forced response exists).
+
+    Parameters
+    ----------
+    case : Case
+        The case.
+    speed : float
+        ``U / (omega_h b)``.
+
+    Returns
+    -------
+    float
+        ``max Re s``.
+    """
+    return float(np.max(_eigenvalues(case, speed).real))
+
+
 def frequency_response(
     case: Case, speed: float, frequencies, *, input: str = "plunge_force"
 ) -> FrequencyResponse:
@@ -258,20 +317,8 @@ def frequency_response(
         )
     for w in omega:
         check_range("frequencies", float(w), above=0.0, meaning="Omega / omega_h")
-    system = AeroelasticSystem(case)
-    states = np.empty((omega.size, 2), dtype=complex)
-    inertia = case.structure.mass_matrix()[:, 0]
-    for k, w in enumerate(omega):
-        impedance, _ = system.impedance(1j * w, speed)
-        drive = np.array([1.0, 0.0], dtype=complex)
-        if input == "base_acceleration":  # the inertia and the air see h - e_h / w^2
-            drive = -inertia + case.aero.impedance(1j * w, speed)[0][:, 0] / w**2
-        states[k] = np.linalg.solve(impedance, drive)
+    states, v = transfer(case, speed, omega, input)
     harvester = case.harvester
-    v = None
-    if harvester is not None:
-        s = 1j * omega
-        v = -harvester.kappa * s * states[:, 0] / (harvester.eta * s + 1.0 / harvester.lam)
     bare = replace(case, harvester=None, initial=replace(case.initial, v=0.0))
     short = _modes(bare, speed)
     if harvester is None:
@@ -281,7 +328,7 @@ def frequency_response(
         opened = _modes(replace(case, harvester=replace(harvester, lam=lam)), speed)
     status = FrequencyResponseStatus.COMPUTED
     message = f"the response to a unit {input.replace('_', ' ')} was computed at every frequency"
-    growth = float(np.max(_eigenvalues(case, speed).real))
+    growth = growth_rate(case, speed)
     if growth > 0.0:  # a forced response on top of a growing mode is no steady response
         status = FrequencyResponseStatus.UNSTABLE
         message = (
